@@ -1,0 +1,34 @@
+// The SMPL-compatible 24-joint skeleton: joint names, order, kinematic tree, the bones
+// used as root-finding starts, and the canonical "Da-pose".
+#ifndef PINA_CERES_BODY_SKELETON_H_
+#define PINA_CERES_BODY_SKELETON_H_
+
+#include <array>
+
+#include <Eigen/Core>
+
+namespace pina {
+
+inline constexpr int kNumJoints = 24;
+inline constexpr int kNumPoseParameters = 3 * kNumJoints;  // Axis-angle per joint.
+inline constexpr int kNumBodyPoseParameters = kNumPoseParameters - 3;  // No global orient.
+
+// SMPL order: 0 pelvis, 1 left_hip, 2 right_hip, 3 spine1, 4 left_knee, 5 right_knee,
+// 6 spine2, 7 left_ankle, 8 right_ankle, 9 spine3, 10 left_foot, 11 right_foot, 12 neck,
+// 13 left_collar, 14 right_collar, 15 head, 16 left_shoulder, 17 right_shoulder,
+// 18 left_elbow, 19 right_elbow, 20 left_wrist, 21 right_wrist, 22 left_hand, 23 right_hand.
+extern const std::array<const char*, kNumJoints> kJointNames;
+// Parent of each joint; -1 for the root (stored as uint32 -1 in SMPL's kintree_table).
+extern const std::array<int, kNumJoints> kSmplParents;
+// Root-finding starts used in training (SNARF): pelvis, hips, knees, shoulders, elbows.
+inline constexpr std::array<int, 9> kTrainingStartBones = {0, 1, 2, 4, 5, 16, 17, 18, 19};
+
+using PoseVector = Eigen::Matrix<double, kNumPoseParameters, 1>;
+
+// SNARF's canonical pose: zero pose with the hips rotated about z by +-leg_angle so the
+// legs are spread and do not touch (pose[5] = +angle, pose[8] = -angle).
+PoseVector DaPose(double leg_angle = 0.5235987755982988 /* pi / 6 */);
+
+}  // namespace pina
+
+#endif  // PINA_CERES_BODY_SKELETON_H_
