@@ -24,6 +24,8 @@ endif()
 
 add_subdirectory(pina_ceres)
 add_subdirectory(cost_functions)
+get_property(pina_module_targets GLOBAL PROPERTY PINA_MODULE_TARGETS)
+target_link_libraries(pina_ceres INTERFACE ${pina_module_targets})
 if(PINA_BUILD_TOOLS)
   add_subdirectory(tools)
 endif()

@@ -1,28 +1,58 @@
-# pina_add_test(NAME SOURCES...) builds one gtest executable and registers it with ctest.
-function(pina_add_test name)
-  add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE pina_ceres pina_test_util
-                        GTest::gtest_main)
-  add_test(NAME ${name} COMMAND ${name})
-endfunction()
+include(GNUInstallDirs)
 
-# pina_module_tests(MODULE) adds every *_test.cc in the current folder as a test named
-# MODULE/NAME, like COLMAP's "<module>/<name>" test names.
-function(pina_module_tests module)
-  if(NOT PINA_BUILD_TESTS)
-    return()
-  endif()
-  file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
-  foreach(test_source ${tests})
-    get_filename_component(test_name ${test_source} NAME_WE)
-    pina_add_test(${module}_${test_name} ${test_source})
-    set_tests_properties(${module}_${test_name} PROPERTIES LABELS ${module})
-  endforeach()
-endfunction()
-
-# pina_module_sources(OUT) lists the non-test *.cc files of the current folder.
-function(pina_module_sources out)
+# pina_add_module(NAME [DEPS targets...] [PRIVATE_DEPS targets...] [PRIVATE_INCLUDES dirs...])
+# Builds the non-test *.cc of the current folder into the shared library pina_NAME
+# (exported as pina_ceres::NAME) and every NAME/*_test.cc into a ctest target NAME_FOO_test.
+function(pina_add_module name)
+  cmake_parse_arguments(ARG "" "" "DEPS;PRIVATE_DEPS;PRIVATE_INCLUDES" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
   list(FILTER sources EXCLUDE REGEX "_test\\.cc$")
-  set(${out} ${sources} PARENT_SCOPE)
+  set(target pina_${name})
+  if(sources)
+    add_library(${target} SHARED ${sources})
+    target_include_directories(${target} PUBLIC
+      $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+      $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/pina>)
+    target_link_libraries(${target} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+    target_include_directories(${target} SYSTEM PRIVATE ${ARG_PRIVATE_INCLUDES})
+    if(PINA_NATIVE_ARCH)
+      target_compile_options(${target} PRIVATE -march=native)
+    endif()
+    target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
+    set_target_properties(${target} PROPERTIES
+      VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+  else()
+    # A module with headers only.
+    add_library(${target} INTERFACE)
+    target_include_directories(${target} INTERFACE
+      $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+      $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/pina>)
+    target_link_libraries(${target} INTERFACE ${ARG_DEPS})
+  endif()
+  add_library(pina_ceres::${name} ALIAS ${target})
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${name})
+  install(TARGETS ${target} EXPORT pina_ceresTargets
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  set_property(GLOBAL APPEND PROPERTY PINA_MODULE_TARGETS ${target})
+
+  if(PINA_BUILD_TESTS)
+    file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+    foreach(test_source ${tests})
+      get_filename_component(test_name ${test_source} NAME_WE)
+      pina_add_test(${name}_${test_name} ${test_source} DEPS ${target})
+      set_tests_properties(${name}_${test_name} PROPERTIES LABELS ${name})
+    endforeach()
+  endif()
+endfunction()
+
+# pina_add_test(NAME SOURCES... [DEPS targets...]): one gtest executable, one ctest test.
+function(pina_add_test name)
+  cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} pina_test_util GTest::gtest_main)
+  if(PINA_NATIVE_ARCH)
+    target_compile_options(${name} PRIVATE -march=native)
+  endif()
+  add_test(NAME ${name} COMMAND ${name})
 endfunction()

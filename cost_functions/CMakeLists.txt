@@ -1,2 +1,2 @@
-# Sources here are compiled into the pina_ceres library (see pina_ceres/CMakeLists.txt).
-pina_module_tests(cost_functions)
+pina_add_module(cost_functions
+  DEPS pina_data Ceres::ceres)

@@ -1,3 +1,2 @@
-pina_module_sources(sources)
-set(PINA_body_SOURCES ${sources} PARENT_SCOPE)
-pina_module_tests(body)
+pina_add_module(body
+  DEPS pina_geometry Ceres::ceres)

@@ -1,3 +1,4 @@
-pina_module_sources(sources)
-set(PINA_data_SOURCES ${sources} PARENT_SCOPE)
-pina_module_tests(data)
+pina_add_module(data
+  DEPS pina_body
+  PRIVATE_DEPS ${OpenCV_LIBS} ${PINA_PCL_FLANN_LIBRARIES}
+  PRIVATE_INCLUDES ${PCL_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS} ${PINA_FLANN_INCLUDE_DIR})

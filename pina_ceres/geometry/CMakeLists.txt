@@ -1,3 +1,2 @@
-pina_module_sources(sources)
-set(PINA_geometry_SOURCES ${sources} PARENT_SCOPE)
-pina_module_tests(geometry)
+pina_add_module(geometry
+  DEPS pina_io)

@@ -1,3 +1,3 @@
-pina_module_sources(sources)
-set(PINA_io_SOURCES ${sources} PARENT_SCOPE)
-pina_module_tests(io)
+pina_add_module(io
+  DEPS pina_util
+  PRIVATE_DEPS ZLIB::ZLIB)

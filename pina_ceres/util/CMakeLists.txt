@@ -1,3 +1,2 @@
-pina_module_sources(sources)
-set(PINA_util_SOURCES ${sources} PARENT_SCOPE)
-pina_module_tests(util)
+pina_add_module(util
+  DEPS Eigen3::Eigen glog::glog gflags OpenMP::OpenMP_CXX)
