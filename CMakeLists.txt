@@ -14,6 +14,7 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 option(PINA_NATIVE_ARCH "Build hot loops with -march=native (off for portable packages)" ON)
 option(PINA_BUILD_TESTS "Build the unit and integration tests" ON)
 option(PINA_BUILD_TOOLS "Build the command-line tools" ON)
+option(PINA_BUILD_BENCHMARKS "Build the Google Benchmark programs in bench/" ON)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(PinaDependencies)
@@ -31,6 +32,9 @@ if(PINA_BUILD_TOOLS)
 endif()
 if(PINA_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+if(PINA_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
 endif()
 
 # Installation and the exported CMake package: find_package(pina_ceres).

@@ -20,7 +20,8 @@ function(pina_add_module name)
     endif()
     target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
     set_target_properties(${target} PROPERTIES
-      VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+      VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+      INSTALL_RPATH "$ORIGIN")
   else()
     # A module with headers only.
     add_library(${target} INTERFACE)

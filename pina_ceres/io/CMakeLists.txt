@@ -1,3 +1,4 @@
 pina_add_module(io
   DEPS pina_util
-  PRIVATE_DEPS ZLIB::ZLIB)
+  PRIVATE_DEPS ZLIB::ZLIB ${OpenCV_LIBS}
+  PRIVATE_INCLUDES ${OpenCV_INCLUDE_DIRS})
