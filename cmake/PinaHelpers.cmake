@@ -1,13 +1,13 @@
 include(GNUInstallDirs)
 
 # pina_add_module(NAME [DEPS targets...] [PRIVATE_DEPS targets...] [PRIVATE_INCLUDES dirs...])
-# Builds the non-test *.cc of the current folder into the shared library pina_NAME
+# Builds the non-test *.cc of the current folder into the shared library pina_ceres_NAME
 # (exported as pina_ceres::NAME) and every NAME/*_test.cc into a ctest target NAME_FOO_test.
 function(pina_add_module name)
   cmake_parse_arguments(ARG "" "" "DEPS;PRIVATE_DEPS;PRIVATE_INCLUDES" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
   list(FILTER sources EXCLUDE REGEX "_test\\.cc$")
-  set(target pina_${name})
+  set(target pina_ceres_${name})
   if(sources)
     add_library(${target} SHARED ${sources})
     target_include_directories(${target} PUBLIC
@@ -16,7 +16,10 @@ function(pina_add_module name)
     target_link_libraries(${target} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
     target_include_directories(${target} SYSTEM PRIVATE ${ARG_PRIVATE_INCLUDES})
     if(PINA_NATIVE_ARCH)
-      target_compile_options(${target} PRIVATE -march=native)
+      # PUBLIC: Eigen's fixed-size types change alignment with the instruction set, so
+      # everything that shares them across a library boundary (tools, tests, downstream
+      # projects through the exported targets) must be built with the same flag.
+      target_compile_options(${target} PUBLIC -march=native)
     endif()
     target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
     set_target_properties(${target} PROPERTIES
@@ -52,8 +55,5 @@ function(pina_add_test name)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
   add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} pina_test_util GTest::gtest_main)
-  if(PINA_NATIVE_ARCH)
-    target_compile_options(${name} PRIVATE -march=native)
-  endif()
   add_test(NAME ${name} COMMAND ${name})
 endfunction()

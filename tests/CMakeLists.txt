@@ -1,9 +1,18 @@
 # Integration tests (tools end to end, the installed CMake package) and shared test helpers.
 add_library(pina_test_util STATIC test_util.cc)
-target_link_libraries(pina_test_util PUBLIC pina_util GTest::gtest)
+target_link_libraries(pina_test_util PUBLIC pina_ceres_util GTest::gtest)
 target_include_directories(pina_test_util PUBLIC ${PROJECT_SOURCE_DIR})
 
 add_test(NAME tests_package_consumer
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_consumer_test.sh
                  ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(tests_package_consumer PROPERTIES LABELS integration)
+
+# pina_prepare end to end on a generated sequence (helper "data").
+if(PINA_BUILD_TOOLS)
+  pina_add_test(tests_prepare_tool_test prepare_tool_test.cc DEPS pina_ceres)
+  target_compile_definitions(tests_prepare_tool_test PRIVATE
+    PINA_PREPARE_BINARY="$<TARGET_FILE:pina_prepare>")
+  add_dependencies(tests_prepare_tool_test pina_prepare)
+  set_tests_properties(tests_prepare_tool_test PROPERTIES LABELS integration)
+endif()

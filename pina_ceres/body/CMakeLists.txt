@@ -1,2 +1,2 @@
 pina_add_module(body
-  DEPS pina_geometry Ceres::ceres)
+  DEPS pina_ceres_geometry pina_ceres_io Ceres::ceres)

@@ -1,4 +1,4 @@
 pina_add_module(data
-  DEPS pina_body
+  DEPS pina_ceres_body
   PRIVATE_DEPS ${OpenCV_LIBS} ${PINA_PCL_FLANN_LIBRARIES}
   PRIVATE_INCLUDES ${PCL_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS} ${PINA_FLANN_INCLUDE_DIR})

@@ -1,2 +1,2 @@
 pina_add_module(geometry
-  DEPS pina_io)
+  DEPS pina_ceres_io)

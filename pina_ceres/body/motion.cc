@@ -1,0 +1,251 @@
+#include "pina_ceres/body/motion.h"
+
+#include <glog/logging.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "pina_ceres/io/npz.h"
+#include "pina_ceres/util/error.h"
+#include "pina_ceres/util/file.h"
+
+namespace pina {
+namespace {
+
+constexpr double kDegree = M_PI / 180.0;
+
+enum Joint {
+  kPelvis = 0,
+  kLeftHip = 1,
+  kRightHip = 2,
+  kSpine1 = 3,
+  kLeftKnee = 4,
+  kRightKnee = 5,
+  kSpine2 = 6,
+  kLeftAnkle = 7,
+  kRightAnkle = 8,
+  kSpine3 = 9,
+  kNeck = 12,
+  kHead = 15,
+  kLeftShoulder = 16,
+  kRightShoulder = 17,
+  kLeftElbow = 18,
+  kRightElbow = 19,
+};
+
+void SetJoint(int joint, const Eigen::Vector3d& axis_angle, PoseVector* pose) {
+  pose->segment<3>(3 * joint) = axis_angle;
+}
+
+// Arms lowered from the T-pose by `down` radians, then swung forward (towards
+// +z) by `forward` radians. In the rest pose the left arm points along +x, the
+// right along -x.
+void SetArms(double left_down,
+             double left_forward,
+             double right_down,
+             double right_forward,
+             PoseVector* pose) {
+  const auto arm = [](double down, double forward, double side) {
+    const Eigen::Matrix3d rotation =
+        (Eigen::AngleAxisd(-forward, Eigen::Vector3d::UnitX()) *
+         Eigen::AngleAxisd(-side * down, Eigen::Vector3d::UnitZ()))
+            .toRotationMatrix();
+    const Eigen::AngleAxisd angle_axis(rotation);
+    return Eigen::Vector3d(angle_axis.angle() * angle_axis.axis());
+  };
+  SetJoint(kLeftShoulder, arm(left_down, left_forward, 1.0), pose);
+  SetJoint(kRightShoulder, arm(right_down, right_forward, -1.0), pose);
+}
+
+// Hip flexion (thigh forward) is a negative rotation about x; knee flexion
+// positive.
+void SetLeg(int hip,
+            int knee,
+            double hip_flexion,
+            double knee_flexion,
+            PoseVector* pose) {
+  SetJoint(hip, Eigen::Vector3d(-hip_flexion, 0, 0), pose);
+  SetJoint(knee, Eigen::Vector3d(knee_flexion, 0, 0), pose);
+}
+
+PoseVector MotionPose(const std::string& name, double phase) {
+  const double s = std::sin(2.0 * M_PI * phase);
+  const double bump = 0.5 - 0.5 * std::cos(2.0 * M_PI * phase);  // 0 -> 1 -> 0.
+  PoseVector pose = PoseVector::Zero();
+  if (name == "walk") {
+    const double left = std::max(0.0, s), right = std::max(0.0, -s);
+    SetLeg(kLeftHip, kLeftKnee, 25 * kDegree * s, 50 * kDegree * left, &pose);
+    SetLeg(
+        kRightHip, kRightKnee, -25 * kDegree * s, 50 * kDegree * right, &pose);
+    SetArms(
+        70 * kDegree, -20 * kDegree * s, 70 * kDegree, 20 * kDegree * s, &pose);
+    SetJoint(kLeftElbow, Eigen::Vector3d(0, 20 * kDegree, 0), &pose);
+    SetJoint(kRightElbow, Eigen::Vector3d(0, -20 * kDegree, 0), &pose);
+    SetJoint(kSpine2, Eigen::Vector3d(0, 5 * kDegree * s, 0), &pose);
+  } else if (name == "turn") {
+    SetArms(60 * kDegree, 0, 60 * kDegree, 0, &pose);
+    SetJoint(kSpine3, Eigen::Vector3d(0, 15 * kDegree * s, 0), &pose);
+    SetJoint(kNeck, Eigen::Vector3d(0, 20 * kDegree * s, 0), &pose);
+  } else if (name == "squat") {
+    SetLeg(
+        kLeftHip, kLeftKnee, 80 * kDegree * bump, 110 * kDegree * bump, &pose);
+    SetLeg(kRightHip,
+           kRightKnee,
+           80 * kDegree * bump,
+           110 * kDegree * bump,
+           &pose);
+    SetJoint(kLeftAnkle, Eigen::Vector3d(-30 * kDegree * bump, 0, 0), &pose);
+    SetJoint(kRightAnkle, Eigen::Vector3d(-30 * kDegree * bump, 0, 0), &pose);
+    SetJoint(kSpine1, Eigen::Vector3d(25 * kDegree * bump, 0, 0), &pose);
+    SetArms(20 * kDegree,
+            70 * kDegree * bump,
+            20 * kDegree,
+            70 * kDegree * bump,
+            &pose);
+  } else if (name == "arm_raise") {
+    // From arms down (80 degrees below horizontal) to 60 degrees above.
+    const double down = (80 - 140 * bump) * kDegree;
+    SetArms(down, 0, down, 0, &pose);
+  } else if (name == "reach") {
+    SetArms(70 * kDegree - 80 * kDegree * bump,
+            80 * kDegree * bump,
+            70 * kDegree,
+            0,
+            &pose);
+    SetJoint(
+        kLeftElbow, Eigen::Vector3d(0, 60 * kDegree * (1 - bump), 0), &pose);
+    SetJoint(kSpine2,
+             Eigen::Vector3d(15 * kDegree * bump, -15 * kDegree * bump, 0),
+             &pose);
+  } else if (name == "twist") {
+    SetArms(45 * kDegree, 30 * kDegree, 45 * kDegree, 30 * kDegree, &pose);
+    SetJoint(kLeftElbow, Eigen::Vector3d(0, 70 * kDegree, 0), &pose);
+    SetJoint(kRightElbow, Eigen::Vector3d(0, -70 * kDegree, 0), &pose);
+    for (int joint : {kSpine1, kSpine2, kSpine3}) {
+      SetJoint(joint, Eigen::Vector3d(0, 15 * kDegree * s, 0), &pose);
+    }
+  } else {
+    std::string names;
+    for (const std::string& known : ProceduralMotionNames())
+      names += " " + known;
+    throw InputError(
+        StrCat("unknown motion '", name, "'; expected one of:", names));
+  }
+  return pose;
+}
+
+// Downward shift of the pelvis (metres) so that bent legs keep the feet on the
+// ground.
+double PelvisDrop(const std::string& name, double phase) {
+  const double bump = 0.5 - 0.5 * std::cos(2.0 * M_PI * phase);
+  if (name == "squat") return 0.30 * bump;
+  if (name == "walk") return 0.02 * std::abs(std::sin(2.0 * M_PI * phase));
+  return 0.0;
+}
+
+}  // namespace
+
+const std::vector<std::string>& ProceduralMotionNames() {
+  static const std::vector<std::string> names = {
+      "walk", "turn", "squat", "arm_raise", "reach", "twist"};
+  return names;
+}
+
+Eigen::Vector3d EulerXYZToAxisAngle(double rx, double ry, double rz) {
+  const Eigen::AngleAxisd angle_axis(
+      Eigen::AngleAxisd(rx, Eigen::Vector3d::UnitX()) *
+      Eigen::AngleAxisd(ry, Eigen::Vector3d::UnitY()) *
+      Eigen::AngleAxisd(rz, Eigen::Vector3d::UnitZ()));
+  return angle_axis.angle() * angle_axis.axis();
+}
+
+PoseSequence MakeProceduralMotion(const std::string& name,
+                                  int num_frames,
+                                  double turn_degrees) {
+  PINA_INPUT_CHECK(num_frames > 0,
+                   "motion '",
+                   name,
+                   "': need at least one frame, got ",
+                   num_frames);
+  PoseSequence sequence;
+  for (int frame = 0; frame < num_frames; ++frame) {
+    const double phase = static_cast<double>(frame) / num_frames;
+    PoseVector pose = MotionPose(name, phase);
+    const double yaw = num_frames > 1
+                           ? turn_degrees * kDegree * frame / (num_frames - 1)
+                           : 0.0;
+    pose.head<3>() = Eigen::Vector3d(0, yaw, 0);
+    sequence.poses.push_back(pose);
+    sequence.translations.push_back(
+        Eigen::Vector3d(0, -PelvisDrop(name, phase), 0));
+  }
+  return sequence;
+}
+
+PoseSequence ReadPoseSequence(const std::string& path) {
+  RequireFile(path, "pose sequence file");
+  const NpzArchive arrays = ReadNpz(path);
+  PINA_INPUT_CHECK(
+      arrays.count("poses") > 0, path, ": missing array 'poses' (N, 72)");
+  const NpyArray& poses = arrays.at("poses");
+  PINA_INPUT_CHECK(poses.shape.size() == 2 && poses.shape[0] > 0 &&
+                       (poses.shape[1] == 72 || poses.shape[1] == 156),
+                   path,
+                   ": array 'poses' has shape ",
+                   poses.ShapeString(),
+                   " but expected (N, 72) or AMASS (N, 156) with N > 0");
+  const int64_t num_frames = poses.shape[0];
+  const NpyArray& trans = RequireArray(
+      arrays, path, "trans", {num_frames, 3}, "(N, 3) with N = poses rows");
+  RequireFiniteValues(poses, path, "poses");
+  RequireFiniteValues(trans, path, "trans");
+
+  PoseSequence sequence;
+  const int64_t stride = poses.shape[1];
+  for (int64_t frame = 0; frame < num_frames; ++frame) {
+    PoseVector pose;
+    for (int k = 0; k < kNumPoseParameters; ++k)
+      pose[k] = poses.values[frame * stride + k];
+    sequence.poses.push_back(pose);
+    sequence.translations.emplace_back(trans.values[3 * frame],
+                                       trans.values[3 * frame + 1],
+                                       trans.values[3 * frame + 2]);
+  }
+  if (arrays.count("betas") > 0) {
+    const NpyArray& betas = arrays.at("betas");
+    PINA_INPUT_CHECK(betas.shape.size() == 1 ||
+                         (betas.shape.size() == 2 && betas.shape[0] == 1),
+                     path,
+                     ": array 'betas' has shape ",
+                     betas.ShapeString(),
+                     " but expected (B,) or (1, B)");
+    RequireFiniteValues(betas, path, "betas");
+    sequence.betas = Eigen::Map<const Eigen::VectorXd>(
+        betas.values.data(), static_cast<int>(betas.values.size()));
+  }
+  return sequence;
+}
+
+void WritePoseSequence(const std::string& path, const PoseSequence& sequence) {
+  CHECK_EQ(sequence.poses.size(), sequence.translations.size());
+  const int64_t num_frames = sequence.num_frames();
+  NpzArchive arrays;
+  NpyArray& poses = arrays["poses"];
+  poses.shape = {num_frames, kNumPoseParameters};
+  NpyArray& trans = arrays["trans"];
+  trans.shape = {num_frames, 3};
+  for (int64_t frame = 0; frame < num_frames; ++frame) {
+    for (int k = 0; k < kNumPoseParameters; ++k) {
+      poses.values.push_back(sequence.poses[frame][k]);
+    }
+    for (int k = 0; k < 3; ++k)
+      trans.values.push_back(sequence.translations[frame][k]);
+  }
+  NpyArray& betas = arrays["betas"];
+  betas.shape = {static_cast<int64_t>(sequence.betas.size())};
+  betas.values.assign(sequence.betas.data(),
+                      sequence.betas.data() + sequence.betas.size());
+  WriteNpz(path, arrays);
+}
+
+}  // namespace pina

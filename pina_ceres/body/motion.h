@@ -1,0 +1,53 @@
+// Body motions on the 24-joint skeleton: a small library of procedural motions
+// (for the shipped sample, tests and synthetic benchmarks) and pose-sequence
+// files.
+//
+// Pose-sequence .npz layout (the --init_poses file and ground-truth poses):
+//   poses (N, 72) axis-angle, SMPL joint order; trans (N, 3) metres; betas
+//   (B,).
+// AMASS files (poses (N, 156)) are accepted too: their first 72 values are
+// SMPL's 24 joints.
+#ifndef PINA_CERES_BODY_MOTION_H_
+#define PINA_CERES_BODY_MOTION_H_
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "pina_ceres/body/skeleton.h"
+
+namespace pina {
+
+struct PoseSequence {
+  std::vector<PoseVector> poses;
+  std::vector<Eigen::Vector3d> translations;
+  Eigen::VectorXd
+      betas;  // Shape coefficients shared by all frames (may be empty).
+
+  int num_frames() const { return static_cast<int>(poses.size()); }
+};
+
+// Names accepted by MakeProceduralMotion: walk, turn, squat, arm_raise, reach,
+// twist.
+const std::vector<std::string>& ProceduralMotionNames();
+
+// `num_frames` poses of the named motion, one full cycle over the sequence,
+// with the body rotating about the vertical axis by `turn_degrees` in total (so
+// a fixed camera sees it from several sides). Translations keep the feet near y
+// = 0 for the default body. Throws InputError for an unknown name.
+PoseSequence MakeProceduralMotion(const std::string& name,
+                                  int num_frames,
+                                  double turn_degrees = 0.0);
+
+// Axis-angle (3 values) of the rotation R_x(rx) * R_y(ry) * R_z(rz), angles in
+// radians.
+Eigen::Vector3d EulerXYZToAxisAngle(double rx, double ry, double rz);
+
+// Reads/writes the layout above. Reading checks shapes, finite values and N > 0
+// and throws InputError naming the file and the array.
+PoseSequence ReadPoseSequence(const std::string& path);
+void WritePoseSequence(const std::string& path, const PoseSequence& sequence);
+
+}  // namespace pina
+
+#endif  // PINA_CERES_BODY_MOTION_H_

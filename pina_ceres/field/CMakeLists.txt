@@ -1,0 +1,2 @@
+pina_add_module(field
+  DEPS pina_ceres_util)

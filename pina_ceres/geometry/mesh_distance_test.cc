@@ -1,0 +1,266 @@
+// Tests of closest points and signed distances against brute force and analytic shapes.
+#include "pina_ceres/geometry/mesh_distance.h"
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "pina_ceres/geometry/triangle_mesh.h"
+
+namespace pina {
+namespace {
+
+// Exact signed distance of an axis-aligned box.
+double BoxSignedDistance(const Eigen::Vector3d& lo,
+                         const Eigen::Vector3d& hi,
+                         const Eigen::Vector3d& p) {
+  const Eigen::Vector3d center = 0.5 * (lo + hi);
+  const Eigen::Vector3d half = 0.5 * (hi - lo);
+  const Eigen::Vector3d q = (p - center).cwiseAbs() - half;
+  const double outside = q.cwiseMax(0.0).norm();
+  const double inside = std::min(q.maxCoeff(), 0.0);
+  return outside + inside;
+}
+
+// Largest distance between an icosphere (vertices on the sphere, faces inside it) and its
+// sphere: radius minus the smallest distance of a face plane to the centre.
+double IcosphereApproximationError(const TriangleMesh& mesh,
+                                   const Eigen::Vector3d& center,
+                                   double radius) {
+  double min_plane_distance = radius;
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const double d =
+        std::abs(mesh.FaceNormal(f).dot(mesh.vertices[mesh.faces[f][0]] - center));
+    min_plane_distance = std::min(min_plane_distance, d);
+  }
+  return radius - min_plane_distance;
+}
+
+TEST(ClosestPointOnTriangle, Regions) {
+  const Eigen::Vector3d a(0, 0, 0), b(2, 0, 0), c(0, 2, 0);
+  TriangleFeature feature;
+  EXPECT_EQ(ClosestPointOnTriangle(Eigen::Vector3d(0.5, 0.5, 3), a, b, c, &feature),
+            Eigen::Vector3d(0.5, 0.5, 0));
+  EXPECT_EQ(feature, TriangleFeature::kFace);
+  EXPECT_EQ(ClosestPointOnTriangle(Eigen::Vector3d(-1, -1, 1), a, b, c, &feature), a);
+  EXPECT_EQ(feature, TriangleFeature::kVertex0);
+  EXPECT_EQ(ClosestPointOnTriangle(Eigen::Vector3d(3, -0.5, 0), a, b, c, &feature), b);
+  EXPECT_EQ(feature, TriangleFeature::kVertex1);
+  EXPECT_EQ(ClosestPointOnTriangle(Eigen::Vector3d(-0.1, 5, 0), a, b, c, &feature), c);
+  EXPECT_EQ(feature, TriangleFeature::kVertex2);
+  EXPECT_EQ(ClosestPointOnTriangle(Eigen::Vector3d(1, -1, 1), a, b, c, &feature),
+            Eigen::Vector3d(1, 0, 0));
+  EXPECT_EQ(feature, TriangleFeature::kEdge01);
+  EXPECT_TRUE(ClosestPointOnTriangle(Eigen::Vector3d(2, 2, -1), a, b, c, &feature)
+                  .isApprox(Eigen::Vector3d(1, 1, 0), 1e-15));
+  EXPECT_EQ(feature, TriangleFeature::kEdge12);
+  EXPECT_EQ(ClosestPointOnTriangle(Eigen::Vector3d(-1, 1.5, 0), a, b, c, &feature),
+            Eigen::Vector3d(0, 1.5, 0));
+  EXPECT_EQ(feature, TriangleFeature::kEdge20);
+  // Degenerate triangles fall back to their edges.
+  const Eigen::Vector3d p = ClosestPointOnTriangle(
+      Eigen::Vector3d(1, 1, 0), a, Eigen::Vector3d(2, 0, 0), Eigen::Vector3d(4, 0, 0));
+  EXPECT_TRUE(p.isApprox(Eigen::Vector3d(1, 0, 0)));
+  EXPECT_EQ(ClosestPointOnTriangle(Eigen::Vector3d(1, 1, 1), a, a, a), a);
+}
+
+TEST(ClosestPointOnTriangle, MatchesDenseSearch) {
+  // Compare with a fine barycentric grid: the exact closest point is never farther.
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> uniform(-1, 1);
+  for (int trial = 0; trial < 50; ++trial) {
+    const Eigen::Vector3d a(uniform(rng), uniform(rng), uniform(rng));
+    const Eigen::Vector3d b(uniform(rng), uniform(rng), uniform(rng));
+    const Eigen::Vector3d c(uniform(rng), uniform(rng), uniform(rng));
+    const Eigen::Vector3d q(2 * uniform(rng), 2 * uniform(rng), 2 * uniform(rng));
+    const double exact = (ClosestPointOnTriangle(q, a, b, c) - q).norm();
+    double grid = std::numeric_limits<double>::infinity();
+    constexpr int kSteps = 200;
+    for (int i = 0; i <= kSteps; ++i) {
+      for (int j = 0; i + j <= kSteps; ++j) {
+        const double u = double(i) / kSteps, v = double(j) / kSteps;
+        grid = std::min(grid, ((1 - u - v) * a + u * b + v * c - q).norm());
+      }
+    }
+    EXPECT_LE(exact, grid + 1e-12);
+    EXPECT_GE(exact, grid - 0.02);  // Grid spacing bound (edge lengths < 3.5).
+  }
+}
+
+TEST(MeshDistanceField, BoxSignedDistanceIsExact) {
+  const Eigen::Vector3d lo(-0.3, 0.1, 1.0), hi(0.5, 0.4, 1.8);
+  const MeshDistanceField field(MakeBoxMesh(lo, hi));
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> uniform(0, 1);
+  std::normal_distribution<double> jitter(0, 1e-3);
+  std::vector<Eigen::Vector3d> queries;
+  // Uniform in a padded box: inside and outside.
+  for (int i = 0; i < 2000; ++i) {
+    const Eigen::Vector3d t(uniform(rng), uniform(rng), uniform(rng));
+    queries.push_back(lo - Eigen::Vector3d::Constant(0.2) +
+                      t.cwiseProduct(hi - lo + Eigen::Vector3d::Constant(0.4)));
+  }
+  // Within ~1 mm of edges and corners, on both sides.
+  for (int i = 0; i < 2000; ++i) {
+    Eigen::Vector3d p;
+    for (int k = 0; k < 3; ++k) p[k] = uniform(rng) < 0.5 ? lo[k] : hi[k];
+    const int free_axis = static_cast<int>(uniform(rng) * 4);  // 3: a corner.
+    if (free_axis < 3) p[free_axis] = lo[free_axis] + uniform(rng) * (hi - lo)[free_axis];
+    queries.push_back(p + Eigen::Vector3d(jitter(rng), jitter(rng), jitter(rng)));
+  }
+  int inside = 0, outside = 0;
+  for (const Eigen::Vector3d& q : queries) {
+    const double expected = BoxSignedDistance(lo, hi, q);
+    Eigen::Vector3d gradient;
+    const double sdf = field.SignedDistance(q, &gradient);
+    ASSERT_NEAR(sdf, expected, 1e-4) << q.transpose();
+    EXPECT_NEAR(sdf, expected, 1e-12) << q.transpose();
+    EXPECT_NEAR(gradient.norm(), 1.0, 1e-9);
+    (expected < 0 ? inside : outside)++;
+  }
+  EXPECT_GT(inside, 700);
+  EXPECT_GT(outside, 700);
+  // Points on the surface have distance 0 and the face normal as gradient.
+  Eigen::Vector3d gradient;
+  EXPECT_NEAR(field.SignedDistance(Eigen::Vector3d(0.1, 0.25, 1.8), &gradient), 0.0, 1e-15);
+  EXPECT_TRUE(gradient.isApprox(Eigen::Vector3d(0, 0, 1)));
+}
+
+TEST(MeshDistanceField, BvhEqualsBruteForce) {
+  const Eigen::Vector3d center(0.1, -0.2, 0.3);
+  const TriangleMesh sphere = MakeIcosphere(center, 0.4, 4);
+  // A mesh that is not closed and has overlapping, thin and degenerate triangles.
+  TriangleMesh soup;
+  std::mt19937_64 rng(13);
+  std::uniform_real_distribution<double> uniform(-1, 1);
+  for (int f = 0; f < 3000; ++f) {
+    const Eigen::Vector3d a(uniform(rng), uniform(rng), uniform(rng));
+    soup.vertices.push_back(a);
+    soup.vertices.push_back(a + 0.1 * Eigen::Vector3d(uniform(rng), uniform(rng), 0));
+    soup.vertices.push_back(f % 100 == 0 ? a : a + 0.05 * Eigen::Vector3d::Random());
+    soup.faces.emplace_back(3 * f, 3 * f + 1, 3 * f + 2);
+  }
+  for (const TriangleMesh* mesh : {&sphere, static_cast<const TriangleMesh*>(&soup)}) {
+    const MeshDistanceField field(*mesh);
+    std::normal_distribution<double> normal(0, 1);
+    for (int i = 0; i < 1500; ++i) {
+      // Near the surface, in the volume and far away.
+      const double scale = i < 500 ? 0.05 : (i < 1000 ? 0.5 : 10.0);
+      const Eigen::Vector3d q =
+          center + scale * Eigen::Vector3d(normal(rng), normal(rng), normal(rng)) +
+          (i < 500 ? Eigen::Vector3d(0.4, 0, 0) : Eigen::Vector3d::Zero());
+      const MeshDistanceField::Closest fast = field.ClosestPoint(q);
+      const MeshDistanceField::Closest brute = field.ClosestPointBruteForce(q);
+      ASSERT_GE(fast.face, 0);
+      EXPECT_NEAR(fast.distance, brute.distance, 1e-12) << q.transpose();
+      EXPECT_NEAR((fast.point - q).norm(), fast.distance, 1e-12);
+      // Ties (shared edges) may pick another face, but never a different point.
+      if (fast.face != brute.face) {
+        EXPECT_LT((fast.point - brute.point).norm(), 1e-9);
+      } else {
+        EXPECT_EQ(fast.point, brute.point);
+      }
+    }
+  }
+}
+
+TEST(MeshDistanceField, SphereWithinTessellationError) {
+  const Eigen::Vector3d center(-0.2, 0.5, 2.0);
+  const double radius = 0.3;
+  const TriangleMesh sphere = MakeIcosphere(center, radius, 5);
+  const double error = IcosphereApproximationError(sphere, center, radius);
+  ASSERT_GT(error, 0);
+  ASSERT_LT(error, 1e-4);  // Subdivision 5 of a 30 cm sphere: ~0.07 mm.
+  const MeshDistanceField field(sphere);
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> normal(0, 1);
+  std::vector<Eigen::Vector3d> queries;
+  for (int i = 0; i < 4000; ++i) {
+    const Eigen::Vector3d direction =
+        Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+    const double r = i < 3000 ? radius + 0.05 * normal(rng) : 2 * radius * std::abs(normal(rng));
+    queries.push_back(center + r * direction);
+  }
+  std::vector<double> sdf;
+  std::vector<Eigen::Vector3d> gradients;
+  field.SignedDistances(queries, &sdf, &gradients);
+  ASSERT_EQ(sdf.size(), queries.size());
+  ASSERT_EQ(gradients.size(), queries.size());
+  int sign_checked = 0;
+  for (size_t i = 0; i < queries.size(); ++i) {
+    const Eigen::Vector3d offset = queries[i] - center;
+    const double analytic = offset.norm() - radius;
+    EXPECT_NEAR(sdf[i], analytic, error + 1e-12) << i;
+    if (std::abs(analytic) > error) {
+      EXPECT_EQ(sdf[i] < 0, analytic < 0) << i;
+      ++sign_checked;
+    }
+    // Batched results equal the single-query ones.
+    Eigen::Vector3d gradient;
+    EXPECT_EQ(field.SignedDistance(queries[i], &gradient), sdf[i]);
+    EXPECT_EQ(gradient, gradients[i]);
+    // Away from the centre the gradient is close to the radial direction.
+    if (offset.norm() > 0.5 * radius) {
+      EXPECT_GT(gradients[i].dot(offset.normalized()), 0.99) << i;
+    }
+  }
+  EXPECT_GT(sign_checked, 3500);
+}
+
+TEST(MeshDistanceField, GradientMatchesFiniteDifferences) {
+  const MeshDistanceField field(MakeIcosphere(Eigen::Vector3d::Zero(), 0.5, 3));
+  std::mt19937_64 rng(19);
+  std::normal_distribution<double> normal(0, 0.3);
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Vector3d q(normal(rng), normal(rng), normal(rng));
+    Eigen::Vector3d gradient;
+    field.SignedDistance(q, &gradient);
+    Eigen::Vector3d numeric;
+    constexpr double kStep = 1e-7;
+    for (int k = 0; k < 3; ++k) {
+      Eigen::Vector3d plus = q, minus = q;
+      plus[k] += kStep;
+      minus[k] -= kStep;
+      numeric[k] = (field.SignedDistance(plus) - field.SignedDistance(minus)) / (2 * kStep);
+    }
+    // The SDF is not differentiable on the medial axis; such points are rare enough that
+    // the numeric gradient (also a unit vector elsewhere) must match for most samples.
+    if (std::abs(numeric.norm() - 1) < 1e-4) {
+      EXPECT_LT((numeric - gradient).norm(), 1e-4) << q.transpose();
+    }
+  }
+}
+
+TEST(MeshDistanceField, WindingNumberAgreesWithSign) {
+  const MeshDistanceField field(MakeIcosphere(Eigen::Vector3d(0, 0, 1), 0.5, 2));
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> uniform(-0.8, 0.8);
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector3d q(uniform(rng), uniform(rng), 1 + uniform(rng));
+    const double sdf = field.SignedDistance(q);
+    const double winding = field.WindingNumber(q);
+    if (std::abs(sdf) < 1e-6) continue;
+    EXPECT_NEAR(winding, sdf < 0 ? 1.0 : 0.0, 1e-9) << q.transpose();
+  }
+}
+
+TEST(MeshDistanceField, OpenAndTinyMeshes) {
+  TriangleMesh triangle;
+  triangle.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  triangle.faces = {{0, 1, 2}};
+  const MeshDistanceField field(triangle);
+  // Above the counter-clockwise side: positive; below: negative.
+  EXPECT_DOUBLE_EQ(field.SignedDistance(Eigen::Vector3d(0.2, 0.2, 0.5)), 0.5);
+  EXPECT_DOUBLE_EQ(field.SignedDistance(Eigen::Vector3d(0.2, 0.2, -0.5)), -0.5);
+  EXPECT_NEAR(field.ClosestPoint(Eigen::Vector3d(2, 0, 0)).distance, 1.0, 1e-15);
+  EXPECT_NEAR(field.WindingNumber(Eigen::Vector3d(0.2, 0.2, 1e-3)), -0.5, 0.01);
+
+  const MeshDistanceField empty{TriangleMesh()};
+  EXPECT_EQ(empty.ClosestPoint(Eigen::Vector3d::Zero()).face, -1);
+}
+
+}  // namespace
+}  // namespace pina
