@@ -20,6 +20,11 @@ function(pina_add_module name)
       # everything that shares them across a library boundary (tools, tests, downstream
       # projects through the exported targets) must be built with the same flag.
       target_compile_options(${target} PUBLIC -march=native)
+      # Caveat: Debian's libceres is built for baseline x86-64, where Eigen allocates
+      # with plain malloc; with AVX Eigen allocates aligned blocks with its own header.
+      # Eigen heap objects must therefore never be allocated on one side and freed on
+      # the other (ceres::GradientChecker::ProbeResults is one: tests use central
+      # differences instead). Ceres' API otherwise passes raw pointers, which is safe.
     endif()
     target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
     set_target_properties(${target} PROPERTIES

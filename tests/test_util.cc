@@ -1,18 +1,21 @@
 #include "tests/test_util.h"
 
-#include <filesystem>
-
 #include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
 
 namespace pina {
 
 std::string MakeTestDir() {
-  const testing::TestInfo* info = testing::UnitTest::GetInstance()->current_test_info();
+  const testing::TestInfo* info =
+      testing::UnitTest::GetInstance()->current_test_info();
   std::string name = "pina_test";
   if (info != nullptr) {
     name += std::string("_") + info->test_suite_name() + "_" + info->name();
   }
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / name;
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / name;
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir.string();
@@ -31,6 +34,52 @@ Eigen::MatrixXd NumericJacobian(
     jacobian.col(j) = (f(plus) - f(minus)) / (2.0 * h);
   }
   return jacobian;
+}
+
+double ExpectJacobiansMatchCentralDifferences(
+    const ceres::CostFunction& cost,
+    const std::vector<double*>& parameters,
+    double step,
+    double tolerance) {
+  const std::vector<int32_t>& block_sizes = cost.parameter_block_sizes();
+  EXPECT_EQ(block_sizes.size(), parameters.size());
+  const int num_residuals = cost.num_residuals();
+  using RowMajorMatrix =
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  std::vector<RowMajorMatrix> jacobians;
+  std::vector<double*> jacobian_pointers;
+  for (int32_t size : block_sizes) {
+    jacobians.emplace_back(num_residuals, size);
+  }
+  for (RowMajorMatrix& jacobian : jacobians)
+    jacobian_pointers.push_back(jacobian.data());
+  Eigen::VectorXd residuals(num_residuals);
+  EXPECT_TRUE(cost.Evaluate(
+      parameters.data(), residuals.data(), jacobian_pointers.data()));
+
+  double worst = 0.0;
+  Eigen::VectorXd plus(num_residuals), minus(num_residuals);
+  for (size_t block = 0; block < parameters.size(); ++block) {
+    RowMajorMatrix numeric(num_residuals, block_sizes[block]);
+    for (int j = 0; j < block_sizes[block]; ++j) {
+      double& x = parameters[block][j];
+      const double saved = x;
+      x = saved + step;
+      EXPECT_TRUE(cost.Evaluate(parameters.data(), plus.data(), nullptr));
+      x = saved - step;
+      EXPECT_TRUE(cost.Evaluate(parameters.data(), minus.data(), nullptr));
+      x = saved;
+      numeric.col(j) = (plus - minus) / (2.0 * step);
+    }
+    const double error =
+        (jacobians[block] - numeric).norm() / std::max(numeric.norm(), 1e-12);
+    EXPECT_LE(error, tolerance)
+        << "parameter block " << block << "\nanalytic:\n"
+        << jacobians[block] << "\nnumeric:\n"
+        << numeric;
+    worst = std::max(worst, error);
+  }
+  return worst;
 }
 
 }  // namespace pina

@@ -3,11 +3,13 @@
 #ifndef PINA_CERES_TESTS_TEST_UTIL_H_
 #define PINA_CERES_TESTS_TEST_UTIL_H_
 
+#include <ceres/cost_function.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "pina_ceres/util/error.h"
 
@@ -34,6 +36,19 @@ Eigen::MatrixXd NumericJacobian(
     const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f,
     const Eigen::VectorXd& x,
     double h = 1e-6);
+
+// Compares the analytic Jacobians of `cost` at `parameters` with central
+// differences of step `step` for every parameter block: a test failure unless,
+// per block,
+// ||J - J_numeric||_F <= tolerance * max(||J_numeric||_F, 1e-12). Returns the
+// largest relative error. (ceres::GradientChecker is avoided: Debian's libceres
+// and this project's -march=native code must not free each other's Eigen heap
+// objects, and its step is not ours to choose.)
+double ExpectJacobiansMatchCentralDifferences(
+    const ceres::CostFunction& cost,
+    const std::vector<double*>& parameters,
+    double step,
+    double tolerance);
 
 }  // namespace pina
 
