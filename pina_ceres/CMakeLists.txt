@@ -10,6 +10,7 @@ add_subdirectory(geometry)
 add_subdirectory(body)
 add_subdirectory(data)
 add_subdirectory(synth)
+add_subdirectory(fit)  # Uses cost_functions/ (top level) for its terms.
 
 add_library(pina_ceres INTERFACE)
 add_library(pina_ceres::pina_ceres ALIAS pina_ceres)
