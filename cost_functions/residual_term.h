@@ -17,6 +17,7 @@
 #ifndef PINA_CERES_COST_FUNCTIONS_RESIDUAL_TERM_H_
 #define PINA_CERES_COST_FUNCTIONS_RESIDUAL_TERM_H_
 
+#include <functional>
 #include <vector>
 
 namespace pina {
@@ -45,6 +46,89 @@ class ResidualTerm {
                         double* residuals,
                         const double* residual_weights,
                         double* const* gradients) const = 0;
+
+  // Computes weights from residuals: (residuals, weights), both of the range's
+  // layout.
+  using WeightFunction =
+      std::function<void(const double* residuals, double* weights)>;
+
+  // Residuals of [begin, end) and, in the same pass, the VJP with the weights
+  // `weight_function` derives from them (the training path: weights = d loss /
+  // d r). The default calls Evaluate twice; batched terms override it to run
+  // their forward pass once.
+  virtual bool EvaluateWithWeightFunction(double const* const* parameters,
+                                          int begin,
+                                          int end,
+                                          double* residuals,
+                                          const WeightFunction& weight_function,
+                                          double* const* gradients) const {
+    if (!Evaluate(parameters, begin, end, residuals, nullptr, nullptr))
+      return false;
+    const size_t size =
+        static_cast<size_t>(end - begin) * residuals_per_sample();
+    std::vector<double> weights(size), scratch(size);
+    weight_function(residuals, weights.data());
+    return Evaluate(
+        parameters, begin, end, scratch.data(), weights.data(), gradients);
+  }
+};
+
+// Base for batched terms written as one function
+//   bool Run(parameters, begin, end, residuals, residual_weights,
+//   weight_function,
+//            gradients) const
+// that runs the forward pass once, then takes the VJP weights either as given
+// (`residual_weights`) or from `weight_function` (at most one of both is set;
+// neither for residuals only). Both ResidualTerm entry points forward to it.
+template <typename Derived>
+class FusedResidualTerm : public ResidualTerm {
+ public:
+  bool Evaluate(double const* const* parameters,
+                int begin,
+                int end,
+                double* residuals,
+                const double* residual_weights,
+                double* const* gradients) const final {
+    return derived().Run(parameters,
+                         begin,
+                         end,
+                         residuals,
+                         residual_weights,
+                         nullptr,
+                         gradients);
+  }
+  bool EvaluateWithWeightFunction(double const* const* parameters,
+                                  int begin,
+                                  int end,
+                                  double* residuals,
+                                  const WeightFunction& weight_function,
+                                  double* const* gradients) const final {
+    return derived().Run(parameters,
+                         begin,
+                         end,
+                         residuals,
+                         nullptr,
+                         &weight_function,
+                         gradients);
+  }
+
+ protected:
+  // The weights of a Run(): `residual_weights`, or those `weight_function`
+  // derives from the residuals (kept in `storage`); null when no gradient is
+  // wanted.
+  static const double* ResolveWeights(const double* residuals,
+                                      size_t size,
+                                      const double* residual_weights,
+                                      const WeightFunction* weight_function,
+                                      std::vector<double>* storage) {
+    if (weight_function == nullptr) return residual_weights;
+    storage->resize(size);
+    (*weight_function)(residuals, storage->data());
+    return storage->data();
+  }
+
+ private:
+  const Derived& derived() const { return static_cast<const Derived&>(*this); }
 };
 
 }  // namespace pina

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <random>
 
 namespace pina {
 
@@ -34,6 +35,18 @@ Eigen::MatrixXd NumericJacobian(
     jacobian.col(j) = (f(plus) - f(minus)) / (2.0 * h);
   }
   return jacobian;
+}
+
+double RelativeError(const Eigen::MatrixXd& actual, const Eigen::MatrixXd& expected) {
+  return (actual - expected).norm() / std::max(1e-12, expected.norm());
+}
+
+Eigen::MatrixXd RandomMatrix(int rows, int cols, double sigma, uint64_t seed) {
+  std::mt19937_64 random(seed);
+  std::normal_distribution<double> normal(0.0, sigma);
+  Eigen::MatrixXd matrix(rows, cols);
+  for (int i = 0; i < matrix.size(); ++i) matrix.data()[i] = normal(random);
+  return matrix;
 }
 
 double ExpectJacobiansMatchCentralDifferences(

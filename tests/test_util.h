@@ -18,6 +18,12 @@ namespace pina {
 // A fresh, empty folder under the system temp dir, unique to the calling test.
 std::string MakeTestDir();
 
+// ||actual - expected||_F / max(||expected||_F, 1e-12).
+double RelativeError(const Eigen::MatrixXd& actual, const Eigen::MatrixXd& expected);
+
+// A rows x cols matrix of N(0, sigma^2) entries, deterministic for `seed`.
+Eigen::MatrixXd RandomMatrix(int rows, int cols, double sigma, uint64_t seed);
+
 // Runs `function`, which must throw InputError, and returns the error's message
 // (a test failure and "" when nothing is thrown).
 template <typename Function>

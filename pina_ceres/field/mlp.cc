@@ -1,3 +1,7 @@
+// GCC 12 reports false -Wmaybe-uninitialized in Eigen's AVX-512 exp/log
+// (avx512fintrin.h), instantiated by the softplus below.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
 #include "pina_ceres/field/mlp.h"
 
 #include <glog/logging.h>
@@ -5,23 +9,83 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
+
+#include "pina_ceres/util/parallel.h"
 
 namespace pina {
 namespace {
 
 const double kInverseSqrt2 = 1.0 / std::sqrt(2.0);
 
-// softplus_beta(z) = log(1 + exp(beta z)) / beta, computed without overflow.
-double Softplus(double z, double beta) {
-  const double bz = beta * z;
-  return bz > 20.0 ? z : std::log1p(std::exp(bz)) / beta;
+// Runs body(c) for the chunks c = 0 .. num_chunks - 1, one thread each. One
+// chunk runs on the calling thread, so that Eigen's own GEMM threading
+// applies.
+template <typename Body>
+void RunChunks(int num_chunks, const Body& body) {
+  if (num_chunks == 1) {
+    body(0);
+  } else if (num_chunks > 1) {
+    ParallelFor(0, num_chunks, body);
+  }
 }
 
-// d softplus / dz = sigmoid(beta z).
-double SoftplusDerivative(double z, double beta) {
-  const double bz = beta * z;
-  return bz >= 0 ? 1.0 / (1.0 + std::exp(-bz))
-                 : std::exp(bz) / (1.0 + std::exp(bz));
+// [z | dz] -> [softplus(z) | softplus'(z) dz] in place, and
+// sigmoids = softplus'(z) = sigmoid(beta z). z is out x n, dz out x d n
+// (point-major). Vectorised Eigen exp/log; even so this is ~15% of the time of
+// a values + parameter-gradient pass of the 8 x 256 shape network (perf), the
+// 256 x N blocks being larger than the caches.
+void ApplySoftplus(
+    double beta, int n, int d, Eigen::MatrixXd* z, Eigen::MatrixXd* sigmoids) {
+  auto values = z->leftCols(n).array();
+  // exp(-beta z) overflows to +inf (or Eigen's clamp) for very negative z,
+  // which correctly gives a sigmoid of 0.
+  sigmoids->resize(z->rows(), n);
+  sigmoids->array() = (1.0 + (-beta * values).exp()).inverse();
+  // softplus(z) = max(z, 0) + log(1 + exp(-beta |z|)) / beta (no overflow),
+  // and 1 + exp(-beta |z|) = 1 / max(s, 1 - s): one exp per element instead
+  // of two (30% faster), absolute error ~1e-17 / beta.
+  const auto all_sigmoids = sigmoids->array();
+  values = values.max(0.0) - all_sigmoids.max(1.0 - all_sigmoids).log() / beta;
+  if (d == 0) return;
+  for (int i = 0; i < n; ++i) {
+    const auto s = sigmoids->col(i).array();
+    for (int j = 0; j < d; ++j) z->col(n + i * d + j).array() *= s;
+  }
+}
+
+// Reverse of ApplySoftplus: gradient = dL/d[h | dh] -> dL/d[z | dz], with
+// activations = [h | dh] and sigmoids s of the forward pass. For
+// dh_j = s(z) dz_j and s'(z) = beta s (1 - s):
+//   dL/dz = s dL/dh + beta (1 - s) sum_j dh_j dL/d(dh_j),
+//   dL/d(dz_j) = s dL/d(dh_j).
+// d is the number of tangent columns per point that `gradient` carries (0: the
+// values-only pass, even when the forward pass had tangents).
+void SoftplusBackward(double beta,
+                      int n,
+                      int d,
+                      const Eigen::MatrixXd& activations,
+                      const Eigen::MatrixXd& sigmoids,
+                      Eigen::MatrixXd* gradient) {
+  if (d == 0) {
+    gradient->leftCols(n).array() *= sigmoids.array();
+    return;
+  }
+  const int forward_n = static_cast<int>(sigmoids.cols());
+  CHECK_EQ(forward_n, n);
+  Eigen::ArrayXd second_order(gradient->rows());
+  for (int i = 0; i < n; ++i) {
+    const auto s = sigmoids.col(i).array();
+    second_order.setZero();
+    for (int j = 0; j < d; ++j) {
+      const int column = n + i * d + j;
+      second_order +=
+          activations.col(column).array() * gradient->col(column).array();
+      gradient->col(column).array() *= s;
+    }
+    gradient->col(i).array() =
+        s * gradient->col(i).array() + beta * (1.0 - s) * second_order;
+  }
 }
 
 }  // namespace
@@ -99,41 +163,8 @@ void Mlp::Forward(const double* parameters,
                   const Eigen::MatrixXd& inputs,
                   Eigen::MatrixXd* outputs,
                   Workspace* workspace) const {
-  CHECK_EQ(inputs.rows(), options_.input_dim);
-  const int num_layers = static_cast<int>(layers_.size());
-  const double beta = options_.softplus_beta;
-  if (workspace != nullptr) {
-    workspace->layer_inputs.resize(num_layers);
-    workspace->pre_activations.resize(num_layers - 1);
-  }
-  Eigen::MatrixXd hidden = inputs;
-  Eigen::MatrixXd layer_input;
-  for (int l = 0; l < num_layers; ++l) {
-    const Layer& layer = layers_[l];
-    if (layer.skip_input) {
-      layer_input.resize(layer.in, inputs.cols());
-      layer_input.topRows(hidden.rows()) = hidden * kInverseSqrt2;
-      layer_input.bottomRows(inputs.rows()) = inputs * kInverseSqrt2;
-    } else {
-      layer_input.swap(hidden);
-    }
-    const Eigen::Map<const Eigen::MatrixXd> weights(
-        parameters + layer.weight_offset, layer.out, layer.in);
-    const Eigen::Map<const Eigen::VectorXd> bias(parameters + layer.bias_offset,
-                                                 layer.out);
-    Eigen::MatrixXd pre_activation = weights * layer_input;
-    pre_activation.colwise() += bias;
-    if (l + 1 == num_layers) {
-      *outputs = std::move(pre_activation);
-    } else {
-      hidden = pre_activation.unaryExpr(
-          [beta](double z) { return Softplus(z, beta); });
-      if (workspace != nullptr)
-        workspace->pre_activations[l] = std::move(pre_activation);
-    }
-    if (workspace != nullptr)
-      workspace->layer_inputs[l] = std::move(layer_input);
-  }
+  ForwardWithTangents(
+      parameters, inputs, Eigen::MatrixXd(), 0, outputs, nullptr, workspace);
 }
 
 void Mlp::Backward(const double* parameters,
@@ -141,49 +172,301 @@ void Mlp::Backward(const double* parameters,
                    const Eigen::MatrixXd& output_gradient,
                    double* parameter_gradient,
                    Eigen::MatrixXd* input_gradient) const {
-  const int num_layers = static_cast<int>(layers_.size());
-  CHECK_EQ(static_cast<int>(workspace.layer_inputs.size()), num_layers)
-      << "Backward() needs the workspace of a Forward() call";
-  CHECK_EQ(output_gradient.rows(), options_.output_dim);
-  const int num_points = static_cast<int>(output_gradient.cols());
-  const double beta = options_.softplus_beta;
-  Eigen::MatrixXd input_gradient_sum =
-      Eigen::MatrixXd::Zero(options_.input_dim, num_points);
-  Eigen::MatrixXd gradient = output_gradient;  // dL/d(layer output).
-  for (int l = num_layers - 1; l >= 0; --l) {
-    const Layer& layer = layers_[l];
-    if (l + 1 < num_layers) {
-      // dL/dz = dL/dh * softplus'(z).
-      gradient.array() *= workspace.pre_activations[l]
-                              .unaryExpr([beta](double z) {
-                                return SoftplusDerivative(z, beta);
-                              })
-                              .array();
-    }
-    const Eigen::MatrixXd& layer_input = workspace.layer_inputs[l];
-    if (parameter_gradient != nullptr) {
-      Eigen::Map<Eigen::MatrixXd> weight_gradient(
-          parameter_gradient + layer.weight_offset, layer.out, layer.in);
-      Eigen::Map<Eigen::VectorXd> bias_gradient(
-          parameter_gradient + layer.bias_offset, layer.out);
-      weight_gradient.noalias() += gradient * layer_input.transpose();
-      bias_gradient += gradient.rowwise().sum();
-    }
-    if (l == 0 && input_gradient == nullptr) break;
-    const Eigen::Map<const Eigen::MatrixXd> weights(
-        parameters + layer.weight_offset, layer.out, layer.in);
-    Eigen::MatrixXd layer_input_gradient = weights.transpose() * gradient;
-    if (layer.skip_input) {
-      const int hidden_rows = layer.in - options_.input_dim;
-      input_gradient_sum +=
-          layer_input_gradient.bottomRows(options_.input_dim) * kInverseSqrt2;
-      gradient = layer_input_gradient.topRows(hidden_rows) * kInverseSqrt2;
-    } else {
-      gradient = std::move(layer_input_gradient);
+  BackwardWithTangents(parameters,
+                       workspace,
+                       output_gradient,
+                       Eigen::MatrixXd(),
+                       parameter_gradient,
+                       input_gradient,
+                       nullptr);
+}
+
+Eigen::MatrixXd Mlp::IdentityTangents(int num_directions, int num_points) {
+  CHECK_GT(num_directions, 0);
+  Eigen::MatrixXd tangents =
+      Eigen::MatrixXd::Zero(num_directions, num_directions * num_points);
+  for (int n = 0; n < num_points; ++n) {
+    for (int j = 0; j < num_directions; ++j) {
+      tangents(j, n * num_directions + j) = 1.0;
     }
   }
-  if (input_gradient != nullptr)
-    *input_gradient = input_gradient_sum + gradient;
+  return tangents;
+}
+
+void Mlp::ForwardWithTangents(const double* parameters,
+                              const Eigen::MatrixXd& inputs,
+                              const Eigen::MatrixXd& input_tangents,
+                              int num_directions,
+                              Eigen::MatrixXd* outputs,
+                              Eigen::MatrixXd* output_tangents,
+                              Workspace* workspace) const {
+  CHECK_EQ(inputs.rows(), options_.input_dim);
+  CHECK_GE(num_directions, 0);
+  const int num_points = static_cast<int>(inputs.cols());
+  const int d = num_directions;
+  if (d > 0) {
+    CHECK_GE(input_tangents.rows(), 1);
+    CHECK_LE(input_tangents.rows(), options_.input_dim);
+    CHECK_EQ(input_tangents.cols(), static_cast<Eigen::Index>(d) * num_points);
+  } else {
+    CHECK_EQ(input_tangents.size(), 0);
+  }
+  Workspace local_workspace;
+  Workspace* ws = workspace != nullptr ? workspace : &local_workspace;
+  ws->num_points = num_points;
+  ws->num_directions = d;
+  ws->tangent_rows = d > 0 ? static_cast<int>(input_tangents.rows()) : 0;
+  const std::vector<std::pair<int, int>> ranges = ChunkRanges(num_points);
+  ws->chunks.resize(ranges.size());
+  outputs->resize(options_.output_dim, num_points);
+  if (output_tangents != nullptr) {
+    output_tangents->resize(options_.output_dim,
+                            static_cast<Eigen::Index>(d) * num_points);
+  }
+  const auto run_chunk = [&](int64_t c) {
+    Workspace::Chunk& chunk = ws->chunks[c];
+    chunk.begin = ranges[c].first;
+    chunk.size = ranges[c].second;
+    const int n = chunk.size;
+    chunk.inputs = inputs.middleCols(chunk.begin, n);
+    if (d > 0) {
+      chunk.tangents = input_tangents.middleCols(
+          static_cast<Eigen::Index>(d) * chunk.begin, d * n);
+    } else {
+      chunk.tangents.resize(0, 0);
+    }
+    Eigen::MatrixXd& output_block = chunk.outputs;
+    ForwardChunk(parameters, d, &chunk, &output_block);
+    outputs->middleCols(chunk.begin, n) = output_block.leftCols(n);
+    if (output_tangents != nullptr && d > 0) {
+      output_tangents->middleCols(static_cast<Eigen::Index>(d) * chunk.begin,
+                                  d * n) = output_block.rightCols(d * n);
+    }
+  };
+  RunChunks(static_cast<int>(ranges.size()), run_chunk);
+}
+
+void Mlp::ForwardChunk(const double* parameters,
+                       int d,
+                       Workspace::Chunk* chunk,
+                       Eigen::MatrixXd* output_block) const {
+  const int num_layers = static_cast<int>(layers_.size());
+  const int input_dim = options_.input_dim;
+  const int n = chunk->size;
+  const int dn = d * n;
+  const int k = d > 0 ? static_cast<int>(chunk->tangents.rows()) : 0;
+  chunk->activations.resize(num_layers - 1);
+  chunk->sigmoids.resize(num_layers - 1);
+  for (int l = 0; l < num_layers; ++l) {
+    const Layer& layer = layers_[l];
+    const Eigen::Map<const Eigen::MatrixXd> weights(
+        parameters + layer.weight_offset, layer.out, layer.in);
+    const Eigen::Map<const Eigen::VectorXd> bias(parameters + layer.bias_offset,
+                                                 layer.out);
+    // Pre-activations [z | dz], turned into [h | dh] in place below.
+    Eigen::MatrixXd& z =
+        l + 1 < num_layers ? chunk->activations[l] : *output_block;
+    z.resize(layer.out, n + dn);
+    if (l == 0) {
+      z.leftCols(n).noalias() = weights * chunk->inputs;
+      if (d > 0) {
+        z.rightCols(dn).noalias() = weights.leftCols(k) * chunk->tangents;
+      }
+    } else {
+      const Eigen::MatrixXd& previous = chunk->activations[l - 1];
+      if (!layer.skip_input) {
+        z.noalias() = weights * previous;
+      } else {
+        // [h, x] / sqrt(2) without building the concatenation.
+        const int hidden_rows = layer.in - input_dim;
+        z.noalias() =
+            kInverseSqrt2 * (weights.leftCols(hidden_rows) * previous);
+        z.leftCols(n).noalias() +=
+            kInverseSqrt2 * (weights.rightCols(input_dim) * chunk->inputs);
+        if (d > 0) {
+          z.rightCols(dn).noalias() +=
+              kInverseSqrt2 *
+              (weights.middleCols(hidden_rows, k) * chunk->tangents);
+        }
+      }
+    }
+    z.leftCols(n).colwise() += bias;
+    if (l + 1 < num_layers) {
+      ApplySoftplus(options_.softplus_beta, n, d, &z, &chunk->sigmoids[l]);
+    }
+  }
+}
+
+void Mlp::BackwardWithTangents(const double* parameters,
+                               const Workspace& workspace,
+                               const Eigen::MatrixXd& output_gradient,
+                               const Eigen::MatrixXd& output_tangent_gradient,
+                               double* parameter_gradient,
+                               Eigen::MatrixXd* input_gradient,
+                               Eigen::MatrixXd* input_tangent_gradient) const {
+  const int num_points = workspace.num_points;
+  const int d = workspace.num_directions;
+  CHECK(num_points == 0 || !workspace.chunks.empty())
+      << "Backward needs the workspace of a forward pass";
+  CHECK_EQ(output_gradient.rows(), options_.output_dim);
+  CHECK_EQ(output_gradient.cols(), num_points)
+      << "output gradient of another batch than the forward pass";
+  const bool has_tangent_gradient = output_tangent_gradient.size() > 0;
+  if (has_tangent_gradient) {
+    CHECK_GT(d, 0) << "tangent gradients need ForwardWithTangents";
+    CHECK_EQ(output_tangent_gradient.rows(), options_.output_dim);
+    CHECK_EQ(output_tangent_gradient.cols(),
+             static_cast<Eigen::Index>(d) * num_points);
+  }
+  // Without a gradient on the output tangents, every tangent gradient stays
+  // zero: run the values-only reverse pass.
+  const int d_back = has_tangent_gradient ? d : 0;
+  const bool want_tangents = input_tangent_gradient != nullptr && d > 0;
+  if (input_gradient != nullptr) {
+    input_gradient->resize(options_.input_dim, num_points);
+  }
+  if (input_tangent_gradient != nullptr) {
+    input_tangent_gradient->setZero(workspace.tangent_rows,
+                                    static_cast<Eigen::Index>(d) * num_points);
+  }
+  const int num_chunks = static_cast<int>(workspace.chunks.size());
+  const auto run_chunk = [&](int64_t c) {
+    const Workspace::Chunk& chunk = workspace.chunks[c];
+    const int n = chunk.size;
+    chunk.output_gradient.resize(options_.output_dim, (d_back + 1) * n);
+    chunk.output_gradient.leftCols(n) =
+        output_gradient.middleCols(chunk.begin, n);
+    if (d_back > 0) {
+      chunk.output_gradient.rightCols(d * n) =
+          output_tangent_gradient.middleCols(
+              static_cast<Eigen::Index>(d) * chunk.begin, d * n);
+    }
+    BackwardChunk(parameters,
+                  d_back,
+                  chunk,
+                  parameter_gradient != nullptr,
+                  input_gradient != nullptr,
+                  want_tangents && d_back > 0);
+    if (input_gradient != nullptr) {
+      input_gradient->middleCols(chunk.begin, n) = chunk.input_gradient;
+    }
+    if (want_tangents && d_back > 0) {
+      input_tangent_gradient->middleCols(
+          static_cast<Eigen::Index>(d) * chunk.begin, d * n) =
+          chunk.tangent_gradient;
+    }
+  };
+  RunChunks(num_chunks, run_chunk);
+  if (parameter_gradient != nullptr) {
+    Eigen::Map<Eigen::VectorXd> total(parameter_gradient, num_parameters_);
+    for (const Workspace::Chunk& chunk : workspace.chunks) {
+      total += chunk.parameter_gradient;
+    }
+  }
+}
+
+void Mlp::BackwardChunk(const double* parameters,
+                        int d,
+                        const Workspace::Chunk& chunk,
+                        bool want_parameters,
+                        bool want_inputs,
+                        bool want_tangents) const {
+  const int num_layers = static_cast<int>(layers_.size());
+  const int input_dim = options_.input_dim;
+  const int n = chunk.size;
+  const int dn = d * n;
+  const int m = n + dn;
+  const int k = d > 0 ? static_cast<int>(chunk.tangents.rows()) : 0;
+  const double beta = options_.softplus_beta;
+  if (want_parameters) chunk.parameter_gradient.setZero(num_parameters_);
+  if (want_inputs) chunk.input_gradient.setZero(input_dim, n);
+  if (want_tangents) chunk.tangent_gradient.setZero(k, dn);
+  // `current` holds dL/d[h | dh] of the current layer's output (then, after
+  // SoftplusBackward, dL/d[z | dz]).
+  Eigen::MatrixXd* current = &chunk.output_gradient;
+  int next_buffer = 0;
+  for (int l = num_layers - 1; l >= 0; --l) {
+    const Layer& layer = layers_[l];
+    Eigen::MatrixXd& gradient = *current;
+    if (l + 1 < num_layers) {
+      // dL/d[h | dh] -> dL/d[z | dz].
+      SoftplusBackward(
+          beta, n, d, chunk.activations[l], chunk.sigmoids[l], &gradient);
+    }
+    const Eigen::Map<const Eigen::MatrixXd> weights(
+        parameters + layer.weight_offset, layer.out, layer.in);
+    const int hidden_rows = layer.skip_input ? layer.in - input_dim : layer.in;
+    if (want_parameters) {
+      Eigen::Map<Eigen::MatrixXd> weight_gradient(
+          chunk.parameter_gradient.data() + layer.weight_offset,
+          layer.out,
+          layer.in);
+      Eigen::Map<Eigen::VectorXd> bias_gradient(
+          chunk.parameter_gradient.data() + layer.bias_offset, layer.out);
+      bias_gradient = gradient.leftCols(n).rowwise().sum();
+      if (l == 0) {
+        weight_gradient.noalias() =
+            gradient.leftCols(n) * chunk.inputs.transpose();
+        if (d > 0) {
+          weight_gradient.leftCols(k).noalias() +=
+              gradient.rightCols(dn) * chunk.tangents.transpose();
+        }
+      } else {
+        const auto previous = chunk.activations[l - 1].leftCols(m);
+        if (!layer.skip_input) {
+          weight_gradient.noalias() = gradient * previous.transpose();
+        } else {
+          weight_gradient.leftCols(hidden_rows).noalias() =
+              kInverseSqrt2 * (gradient * previous.transpose());
+          weight_gradient.rightCols(input_dim).noalias() =
+              kInverseSqrt2 * (gradient.leftCols(n) * chunk.inputs.transpose());
+          if (d > 0) {
+            weight_gradient.middleCols(hidden_rows, k).noalias() +=
+                kInverseSqrt2 *
+                (gradient.rightCols(dn) * chunk.tangents.transpose());
+          }
+        }
+      }
+    }
+    // Gradients reaching the network input (layer 0 and skip layers).
+    if (l == 0 || layer.skip_input) {
+      const double scale = l == 0 ? 1.0 : kInverseSqrt2;
+      const int input_column = l == 0 ? 0 : hidden_rows;
+      if (want_inputs) {
+        chunk.input_gradient.noalias() +=
+            scale * (weights.middleCols(input_column, input_dim).transpose() *
+                     gradient.leftCols(n));
+      }
+      if (want_tangents) {
+        chunk.tangent_gradient.noalias() +=
+            scale * (weights.middleCols(input_column, k).transpose() *
+                     gradient.rightCols(dn));
+      }
+    }
+    if (l == 0) break;
+    const double scale = layer.skip_input ? kInverseSqrt2 : 1.0;
+    Eigen::MatrixXd& next = chunk.gradient[next_buffer];
+    next_buffer = 1 - next_buffer;
+    next.resize(hidden_rows, m);
+    next.noalias() =
+        scale * (weights.leftCols(hidden_rows).transpose() * gradient);
+    current = &next;
+  }
+}
+
+std::vector<std::pair<int, int>> Mlp::ChunkRanges(int num_points) {
+  if (num_points == 0) return {};
+  const int num_chunks =
+      std::max(1, std::min(NumThreads(), num_points / kMinPointsPerChunk));
+  std::vector<std::pair<int, int>> ranges;
+  for (int c = 0; c < num_chunks; ++c) {
+    const int begin =
+        static_cast<int>(static_cast<int64_t>(num_points) * c / num_chunks);
+    const int end = static_cast<int>(static_cast<int64_t>(num_points) *
+                                     (c + 1) / num_chunks);
+    ranges.emplace_back(begin, end - begin);
+  }
+  return ranges;
 }
 
 PositionalEncoding::PositionalEncoding(int input_dim, int num_frequencies)
@@ -221,6 +504,58 @@ void PositionalEncoding::Backward(const Eigen::MatrixXd& x,
         (feature_gradient.middleRows(row, input_dim_).array() * phase.cos() -
          feature_gradient.middleRows(row + input_dim_, input_dim_).array() *
              phase.sin());
+  }
+}
+
+void PositionalEncoding::EncodeWithTangents(const Eigen::MatrixXd& x,
+                                            Eigen::MatrixXd* features,
+                                            Eigen::MatrixXd* tangents) const {
+  Encode(x, features);
+  const int dim = input_dim_;
+  const int num_points = static_cast<int>(x.cols());
+  // Feature row r depends on coordinate r % dim only, so each tangent column
+  // has one non-zero per frequency block.
+  tangents->setZero(output_dim(), static_cast<Eigen::Index>(dim) * num_points);
+  for (int n = 0; n < num_points; ++n) {
+    for (int j = 0; j < dim; ++j) {
+      const int column = n * dim + j;
+      (*tangents)(j, column) = 1.0;
+      for (int k = 0; k < num_frequencies_; ++k) {
+        const double frequency = std::ldexp(1.0, k);
+        const int row = dim * (1 + 2 * k) + j;
+        (*tangents)(row, column) = frequency * (*features)(row + dim, n);
+        (*tangents)(row + dim, column) = -frequency * (*features)(row, n);
+      }
+    }
+  }
+}
+
+void PositionalEncoding::BackwardWithTangents(
+    const Eigen::MatrixXd& x,
+    const Eigen::MatrixXd& feature_gradient,
+    const Eigen::MatrixXd& tangent_gradient,
+    Eigen::MatrixXd* input_gradient) const {
+  const int dim = input_dim_;
+  const int num_points = static_cast<int>(x.cols());
+  CHECK_EQ(tangent_gradient.rows(), output_dim());
+  CHECK_EQ(tangent_gradient.cols(),
+           static_cast<Eigen::Index>(dim) * num_points);
+  Backward(x, feature_gradient, input_gradient);
+  // d/dx_j of the tangents 2^k cos(2^k x_j) and -2^k sin(2^k x_j).
+  for (int n = 0; n < num_points; ++n) {
+    for (int j = 0; j < dim; ++j) {
+      const int column = n * dim + j;
+      double sum = 0.0;
+      for (int k = 0; k < num_frequencies_; ++k) {
+        const double frequency = std::ldexp(1.0, k);
+        const double phase = frequency * x(j, n);
+        const int row = dim * (1 + 2 * k) + j;
+        sum -= frequency * frequency *
+               (tangent_gradient(row, column) * std::sin(phase) +
+                tangent_gradient(row + dim, column) * std::cos(phase));
+      }
+      (*input_gradient)(j, n) += sum;
+    }
   }
 }
 

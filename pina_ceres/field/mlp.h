@@ -1,17 +1,31 @@
 // A dense multilayer perceptron whose parameters live in one flat double array,
-// so that the whole network (or each layer) can be a Ceres parameter block.
-// Batched forward and backward passes are matrix-matrix products (points are
-// columns).
+// so that the whole network (or each layer) can be a Ceres parameter block,
+// and the NeRF positional encoding. Batched forward and backward passes are
+// matrix-matrix products (points are columns).
 //
 // Layer l maps h_l (plus, at skip layers, the network input: [h_l, x] /
 // sqrt(2), as in IGR/SNARF) to h_{l+1} = softplus_beta(W_l h_l + b_l); the last
 // layer is linear. Parameter layout, layer by layer: W_l column-major (out x
 // in), then b_l.
+//
+// Spatial derivatives (SDF normals, the Eikonal term, d(skinning weights)/dx)
+// are forward-mode tangents carried through the network next to the values,
+// and their "double backward" (the gradient of a loss on the spatial
+// derivatives) is the reverse pass of that tangent computation; see
+// ForwardWithTangents.
+//
+// Threads: a batch is split into NumThreads() (pina_ceres/util/parallel.h)
+// chunks of points, each run through the whole network on one thread (Eigen
+// does not nest its GEMM threads inside them); the parameter gradients of the
+// chunks are summed at the end. That is one synchronisation per pass instead
+// of one inside every GEMM. With one chunk, Eigen's own GEMM threading
+// (Eigen::setNbThreads) applies.
 #ifndef PINA_CERES_FIELD_MLP_H_
 #define PINA_CERES_FIELD_MLP_H_
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace pina {
@@ -44,12 +58,34 @@ class Mlp {
     int bias_offset = 0;      // b (out) starts here.
     bool skip_input = false;  // Input is [h, x] / sqrt(2).
   };
-  // Activations kept by Forward() for Backward().
+  // What a forward pass keeps for the backward pass. Reused between calls of
+  // the same batch size (no reallocation). Memory: for each hidden layer of
+  // width w, w x (d + 2) doubles per point (d tangent directions; d = 0 for
+  // Forward), e.g. 8 x 256 with d = 3: 82 kB per point, 1.3 GB for 16384
+  // points; split larger batches. One workspace serves one pass at a time
+  // (Backward writes its scratch into it).
   struct Workspace {
-    std::vector<Eigen::MatrixXd>
-        layer_inputs;  // Input of each layer (after skip concat).
-    std::vector<Eigen::MatrixXd>
-        pre_activations;  // W h + b of each hidden layer.
+    struct Chunk {
+      int begin = 0, size = 0;   // Columns [begin, begin + size).
+      Eigen::MatrixXd inputs;    // input_dim x size.
+      Eigen::MatrixXd tangents;  // tangent_rows x (d size), may be empty.
+      // Per hidden layer: [h | dh] (width x (d + 1) size: h, then the
+      // tangents point-major) and sigmoid(beta z) = softplus'(z) (width x
+      // size).
+      std::vector<Eigen::MatrixXd> activations;
+      std::vector<Eigen::MatrixXd> sigmoids;
+      Eigen::MatrixXd outputs;  // Last layer, output_dim x (d + 1) size.
+      // Scratch of Backward, kept so that repeated calls do not reallocate:
+      // the seed dL/d[y | dy], the two hidden-gradient buffers it alternates
+      // between, and the chunk's share of each gradient.
+      mutable Eigen::MatrixXd output_gradient, gradient[2], input_gradient,
+          tangent_gradient;
+      mutable Eigen::VectorXd parameter_gradient;
+    };
+    int num_points = 0;
+    int num_directions = 0;  // d; 0 after Forward.
+    int tangent_rows = 0;    // k.
+    std::vector<Chunk> chunks;
   };
 
   explicit Mlp(const MlpOptions& options);
@@ -71,17 +107,66 @@ class Mlp {
                Eigen::MatrixXd* outputs,
                Workspace* workspace) const;
 
-  // Vector-Jacobian product of the last Forward(): given dL/d(outputs)
-  // (output_dim x N), adds dL/d(parameters) into `parameter_gradient`
-  // (num_parameters, may be null) and writes dL/d(inputs) (input_dim x N) into
-  // `input_gradient` (may be null).
+  // Vector-Jacobian product of the last Forward() (or ForwardWithTangents(),
+  // with zero gradient on the tangents): given dL/d(outputs) (output_dim x N),
+  // adds dL/d(parameters) into `parameter_gradient` (num_parameters, may be
+  // null) and writes dL/d(inputs) (input_dim x N) into `input_gradient` (may
+  // be null).
   void Backward(const double* parameters,
                 const Workspace& workspace,
                 const Eigen::MatrixXd& output_gradient,
                 double* parameter_gradient,
                 Eigen::MatrixXd* input_gradient) const;
 
+  // Forward pass that also carries the derivatives of every activation with
+  // respect to d variables u (for example the 3 coordinates of a point).
+  // input_tangents (k x d N, k <= input_dim): column n d + j is
+  // d(inputs.col(n).head(k)) / d(u_j); the other input rows do not depend on
+  // u. IdentityTangents(d, N) makes u the first d inputs. Writes outputs
+  // (output_dim x N) and output_tangents (output_dim x d N, same point-major
+  // layout: for output_dim = 1 its memory is the d x N gradient matrix).
+  void ForwardWithTangents(const double* parameters,
+                           const Eigen::MatrixXd& inputs,
+                           const Eigen::MatrixXd& input_tangents,
+                           int num_directions,
+                           Eigen::MatrixXd* outputs,
+                           Eigen::MatrixXd* output_tangents,
+                           Workspace* workspace) const;
+
+  // Reverse pass of the last ForwardWithTangents(): given dL/d(outputs)
+  // (output_dim x N) and dL/d(output_tangents) (output_dim x d N; an empty
+  // matrix means zero), adds dL/d(parameters) into `parameter_gradient` and
+  // writes dL/d(inputs) (input_dim x N) and dL/d(input_tangents) (k x d N).
+  // Every output may be null. The caller chains dL/d(input_tangents) through
+  // its own input map (see PositionalEncoding::BackwardWithTangents); for
+  // IdentityTangents it is not needed.
+  void BackwardWithTangents(const double* parameters,
+                            const Workspace& workspace,
+                            const Eigen::MatrixXd& output_gradient,
+                            const Eigen::MatrixXd& output_tangent_gradient,
+                            double* parameter_gradient,
+                            Eigen::MatrixXd* input_gradient,
+                            Eigen::MatrixXd* input_tangent_gradient) const;
+
+  // d x d N: the tangents of u = the first d inputs (identity per point).
+  static Eigen::MatrixXd IdentityTangents(int num_directions, int num_points);
+
  private:
+  void ForwardChunk(const double* parameters,
+                    int num_directions,
+                    Workspace::Chunk* chunk,
+                    Eigen::MatrixXd* output_block) const;
+  void BackwardChunk(const double* parameters,
+                     int num_directions,
+                     const Workspace::Chunk& chunk,
+                     bool want_parameters,
+                     bool want_inputs,
+                     bool want_tangents) const;
+  // [begin, size) of the chunks of a batch: NumThreads() chunks, but none
+  // smaller than kMinPointsPerChunk (thinner blocks are not worth a thread).
+  static std::vector<std::pair<int, int>> ChunkRanges(int num_points);
+  static constexpr int kMinPointsPerChunk = 32;
+
   MlpOptions options_;
   std::vector<Layer> layers_;
   int num_parameters_ = 0;
@@ -102,6 +187,20 @@ class PositionalEncoding {
   void Backward(const Eigen::MatrixXd& x,
                 const Eigen::MatrixXd& feature_gradient,
                 Eigen::MatrixXd* input_gradient) const;
+
+  // Features and their derivatives with respect to x: tangents is
+  // output_dim x (input_dim N), column n input_dim + j = d features / d x_j at
+  // point n (the layout Mlp::ForwardWithTangents takes).
+  void EncodeWithTangents(const Eigen::MatrixXd& x,
+                          Eigen::MatrixXd* features,
+                          Eigen::MatrixXd* tangents) const;
+  // dL/dx from dL/d(features) and dL/d(tangents): the second term is the
+  // gradient through the x-dependence of the tangents (second derivatives of
+  // sin and cos).
+  void BackwardWithTangents(const Eigen::MatrixXd& x,
+                            const Eigen::MatrixXd& feature_gradient,
+                            const Eigen::MatrixXd& tangent_gradient,
+                            Eigen::MatrixXd* input_gradient) const;
 
  private:
   int input_dim_;

@@ -3,17 +3,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <random>
+#include <string>
 
+#include "pina_ceres/util/parallel.h"
 #include "tests/test_util.h"
 
 namespace pina {
 namespace {
-
-double RelativeError(const Eigen::MatrixXd& actual,
-                     const Eigen::MatrixXd& expected) {
-  return (actual - expected).norm() / std::max(1e-12, expected.norm());
-}
 
 // L = sum(weights .* outputs): its gradient is the vector-Jacobian product with
 // `weights`.
@@ -201,6 +199,316 @@ TEST(PositionalEncoding, BackwardMatchesCentralDifferences) {
   Eigen::MatrixXd features;
   encoding.Encode(x, &features);
   EXPECT_EQ(features.topRows(3), x);  // The input is kept.
+}
+
+// A small network with a skip layer and perturbed parameters (non-zero
+// biases), and inputs spread so that pre-activations fall on both sides of the
+// softplus knee.
+struct TestNetwork {
+  explicit TestNetwork(double beta) : mlp(Options(beta)) {
+    parameters.resize(mlp.num_parameters());
+    mlp.InitializeParameters(3, parameters.data());
+    std::mt19937_64 random(5);
+    std::normal_distribution<double> normal(0.0, 0.3);
+    for (double& value : parameters) value += 0.1 * normal(random);
+    inputs.resize(5, kPoints);
+    for (int i = 0; i < inputs.size(); ++i) inputs.data()[i] = normal(random);
+    tangents.resize(kTangentRows, kDirections * kPoints);
+    for (int i = 0; i < tangents.size(); ++i)
+      tangents.data()[i] = normal(random);
+  }
+  static MlpOptions Options(double beta) {
+    MlpOptions options;
+    options.input_dim = 5;
+    options.output_dim = 2;
+    options.hidden_widths = {7, 6, 5};
+    options.skip_layers = {2};
+    options.softplus_beta = beta;
+    return options;
+  }
+  // 70 points: two chunks of 35 with two threads.
+  static constexpr int kPoints = 70;
+  static constexpr int kDirections = 3;
+  static constexpr int kTangentRows = 4;  // The 5th input has no tangent.
+  Mlp mlp;
+  std::vector<double> parameters;
+  Eigen::MatrixXd inputs, tangents;
+};
+
+// Central-difference steps: small against the softplus knee width 1/beta
+// (truncation error ~ (step beta)^2), large against rounding (~1e-16 / step).
+double StepFor(double beta) { return beta > 50 ? 1e-7 : 1e-5; }
+
+// One thread: thousands of tiny forward passes for the central differences,
+// where thread start-up on a loaded machine costs more than the work.
+// ChunksAndThreadsGiveTheSameResult covers the multi-chunk path.
+class MlpTangentTest : public testing::TestWithParam<double> {
+ protected:
+  void SetUp() override { SetNumThreads(1); }
+  void TearDown() override { SetNumThreads(0); }
+};
+
+TEST_P(MlpTangentTest, TangentsAreDirectionalDerivatives) {
+  const double beta = GetParam();
+  const TestNetwork net(beta);
+  const int n = TestNetwork::kPoints, d = TestNetwork::kDirections;
+  Eigen::MatrixXd outputs, output_tangents;
+  Mlp::Workspace workspace;
+  net.mlp.ForwardWithTangents(net.parameters.data(),
+                              net.inputs,
+                              net.tangents,
+                              d,
+                              &outputs,
+                              &output_tangents,
+                              &workspace);
+  ASSERT_EQ(output_tangents.rows(), 2);
+  ASSERT_EQ(output_tangents.cols(), d * n);
+  Eigen::MatrixXd plain_outputs;
+  net.mlp.Forward(net.parameters.data(), net.inputs, &plain_outputs, nullptr);
+  EXPECT_LT(RelativeError(outputs, plain_outputs), 1e-14);
+
+  // Moving every point n along its own tangent column n d + j at once: the
+  // points do not interact.
+  const double step = StepFor(beta);
+  Eigen::MatrixXd numeric(2, d * n);
+  for (int j = 0; j < d; ++j) {
+    Eigen::MatrixXd direction = Eigen::MatrixXd::Zero(5, n);
+    for (int p = 0; p < n; ++p) {
+      direction.col(p).head(TestNetwork::kTangentRows) =
+          net.tangents.col(p * d + j);
+    }
+    Eigen::MatrixXd plus, minus;
+    net.mlp.Forward(
+        net.parameters.data(), net.inputs + step * direction, &plus, nullptr);
+    net.mlp.Forward(
+        net.parameters.data(), net.inputs - step * direction, &minus, nullptr);
+    for (int p = 0; p < n; ++p) {
+      numeric.col(p * d + j) = (plus.col(p) - minus.col(p)) / (2 * step);
+    }
+  }
+  const double error = RelativeError(output_tangents, numeric);
+  EXPECT_LT(error, 1e-6) << "beta " << beta;
+  RecordProperty("tangent_relative_error", std::to_string(error));
+
+  // Identity tangents give the input Jacobian of the first d inputs.
+  Eigen::MatrixXd identity_outputs, jacobian;
+  net.mlp.ForwardWithTangents(net.parameters.data(),
+                              net.inputs,
+                              Mlp::IdentityTangents(2, n),
+                              2,
+                              &identity_outputs,
+                              &jacobian,
+                              nullptr);
+  for (int j = 0; j < 2; ++j) {
+    Eigen::MatrixXd plus = net.inputs, minus = net.inputs;
+    plus.row(j).array() += step;
+    minus.row(j).array() -= step;
+    Eigen::MatrixXd f_plus, f_minus;
+    net.mlp.Forward(net.parameters.data(), plus, &f_plus, nullptr);
+    net.mlp.Forward(net.parameters.data(), minus, &f_minus, nullptr);
+    for (int p = 0; p < n; ++p) {
+      const Eigen::Vector2d expected =
+          (f_plus.col(p) - f_minus.col(p)) / (2 * step);
+      EXPECT_LT((jacobian.col(p * 2 + j) - expected).norm(),
+                1e-6 * std::max(1.0, expected.norm()));
+    }
+  }
+}
+
+// L = sum(A .* outputs) + sum(B .* output_tangents): BackwardWithTangents with
+// (A, B) is its exact gradient with respect to parameters, inputs and input
+// tangents.
+TEST_P(MlpTangentTest, DoubleBackwardMatchesCentralDifferences) {
+  const double beta = GetParam();
+  const TestNetwork net(beta);
+  const int n = TestNetwork::kPoints, d = TestNetwork::kDirections;
+  std::mt19937_64 random(9);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  Eigen::MatrixXd a(2, n), b(2, d * n);
+  for (int i = 0; i < a.size(); ++i) a.data()[i] = uniform(random);
+  for (int i = 0; i < b.size(); ++i) b.data()[i] = uniform(random);
+  const auto loss = [&](const double* parameters,
+                        const Eigen::MatrixXd& inputs,
+                        const Eigen::MatrixXd& tangents) {
+    Eigen::MatrixXd outputs, output_tangents;
+    net.mlp.ForwardWithTangents(
+        parameters, inputs, tangents, d, &outputs, &output_tangents, nullptr);
+    return (a.array() * outputs.array()).sum() +
+           (b.array() * output_tangents.array()).sum();
+  };
+
+  Mlp::Workspace workspace;
+  Eigen::MatrixXd outputs, output_tangents;
+  net.mlp.ForwardWithTangents(net.parameters.data(),
+                              net.inputs,
+                              net.tangents,
+                              d,
+                              &outputs,
+                              &output_tangents,
+                              &workspace);
+  std::vector<double> parameter_gradient(net.mlp.num_parameters(), 1.0);
+  Eigen::MatrixXd input_gradient, tangent_gradient;
+  net.mlp.BackwardWithTangents(net.parameters.data(),
+                               workspace,
+                               a,
+                               b,
+                               parameter_gradient.data(),
+                               &input_gradient,
+                               &tangent_gradient);
+  // The parameter gradient is added to what was there (1.0).
+  Eigen::VectorXd analytic =
+      Eigen::Map<Eigen::VectorXd>(parameter_gradient.data(),
+                                  net.mlp.num_parameters())
+          .array() -
+      1.0;
+
+  const double step = StepFor(beta);
+  Eigen::VectorXd numeric_parameters(net.mlp.num_parameters());
+  for (int i = 0; i < net.mlp.num_parameters(); ++i) {
+    std::vector<double> plus = net.parameters, minus = net.parameters;
+    plus[i] += step;
+    minus[i] -= step;
+    numeric_parameters[i] = (loss(plus.data(), net.inputs, net.tangents) -
+                             loss(minus.data(), net.inputs, net.tangents)) /
+                            (2 * step);
+  }
+  Eigen::MatrixXd numeric_inputs(5, n);
+  for (int i = 0; i < net.inputs.size(); ++i) {
+    Eigen::MatrixXd plus = net.inputs, minus = net.inputs;
+    plus.data()[i] += step;
+    minus.data()[i] -= step;
+    numeric_inputs.data()[i] =
+        (loss(net.parameters.data(), plus, net.tangents) -
+         loss(net.parameters.data(), minus, net.tangents)) /
+        (2 * step);
+  }
+  Eigen::MatrixXd numeric_tangents(net.tangents.rows(), net.tangents.cols());
+  for (int i = 0; i < net.tangents.size(); ++i) {
+    Eigen::MatrixXd plus = net.tangents, minus = net.tangents;
+    plus.data()[i] += step;
+    minus.data()[i] -= step;
+    numeric_tangents.data()[i] =
+        (loss(net.parameters.data(), net.inputs, plus) -
+         loss(net.parameters.data(), net.inputs, minus)) /
+        (2 * step);
+  }
+  EXPECT_LT(RelativeError(analytic, numeric_parameters), 1e-6)
+      << "beta " << beta;
+  EXPECT_LT(RelativeError(input_gradient, numeric_inputs), 1e-6)
+      << "beta " << beta;
+  EXPECT_LT(RelativeError(tangent_gradient, numeric_tangents), 1e-6)
+      << "beta " << beta;
+  std::cout << "beta " << beta << " relative errors: parameters "
+            << RelativeError(analytic, numeric_parameters) << ", inputs "
+            << RelativeError(input_gradient, numeric_inputs) << ", tangents "
+            << RelativeError(tangent_gradient, numeric_tangents) << "\n";
+
+  // Without a tangent gradient it is Backward() of a plain Forward().
+  Mlp::Workspace plain_workspace;
+  Eigen::MatrixXd plain_outputs;
+  net.mlp.Forward(
+      net.parameters.data(), net.inputs, &plain_outputs, &plain_workspace);
+  std::vector<double> plain_gradient(net.mlp.num_parameters(), 0.0),
+      values_gradient(net.mlp.num_parameters(), 0.0);
+  Eigen::MatrixXd plain_input_gradient, values_input_gradient;
+  net.mlp.Backward(net.parameters.data(),
+                   plain_workspace,
+                   a,
+                   plain_gradient.data(),
+                   &plain_input_gradient);
+  net.mlp.Backward(net.parameters.data(),
+                   workspace,
+                   a,
+                   values_gradient.data(),
+                   &values_input_gradient);
+  for (int i = 0; i < net.mlp.num_parameters(); ++i) {
+    EXPECT_NEAR(plain_gradient[i], values_gradient[i], 1e-12);
+  }
+  EXPECT_LT(RelativeError(values_input_gradient, plain_input_gradient), 1e-13);
+}
+
+INSTANTIATE_TEST_SUITE_P(SoftAndProductionBeta,
+                         MlpTangentTest,
+                         testing::Values(5.0, 100.0));
+
+TEST(Mlp, ChunksAndThreadsGiveTheSameResult) {
+  const TestNetwork net(100.0);
+  const int n = TestNetwork::kPoints, d = TestNetwork::kDirections;
+  const Eigen::MatrixXd a = Eigen::MatrixXd::Random(2, n);
+  const Eigen::MatrixXd b = Eigen::MatrixXd::Random(2, d * n);
+  std::vector<std::vector<double>> gradients;
+  std::vector<Eigen::MatrixXd> tangent_outputs, input_gradients;
+  for (int threads : {1, 2}) {
+    SetNumThreads(threads);
+    Mlp::Workspace workspace;
+    Eigen::MatrixXd outputs, output_tangents, input_gradient;
+    net.mlp.ForwardWithTangents(net.parameters.data(),
+                                net.inputs,
+                                net.tangents,
+                                d,
+                                &outputs,
+                                &output_tangents,
+                                &workspace);
+    EXPECT_EQ(static_cast<int>(workspace.chunks.size()), threads);
+    std::vector<double> gradient(net.mlp.num_parameters(), 0.0);
+    net.mlp.BackwardWithTangents(net.parameters.data(),
+                                 workspace,
+                                 a,
+                                 b,
+                                 gradient.data(),
+                                 &input_gradient,
+                                 nullptr);
+    gradients.push_back(gradient);
+    tangent_outputs.push_back(output_tangents);
+    input_gradients.push_back(input_gradient);
+  }
+  SetNumThreads(0);
+  EXPECT_LT(RelativeError(tangent_outputs[1], tangent_outputs[0]), 1e-13);
+  EXPECT_LT(RelativeError(input_gradients[1], input_gradients[0]), 1e-13);
+  for (int i = 0; i < net.mlp.num_parameters(); ++i) {
+    EXPECT_NEAR(gradients[1][i], gradients[0][i], 1e-11);
+  }
+}
+
+TEST(PositionalEncoding, TangentsAndTheirBackwardMatchCentralDifferences) {
+  const PositionalEncoding encoding(3, 4);
+  const int n = 5;
+  const Eigen::MatrixXd x = Eigen::MatrixXd::Random(3, n);
+  Eigen::MatrixXd features, tangents;
+  encoding.EncodeWithTangents(x, &features, &tangents);
+  ASSERT_EQ(tangents.rows(), 27);
+  ASSERT_EQ(tangents.cols(), 3 * n);
+  const double step = 1e-6;
+  for (int j = 0; j < 3; ++j) {
+    Eigen::MatrixXd plus = x, minus = x;
+    plus.row(j).array() += step;
+    minus.row(j).array() -= step;
+    Eigen::MatrixXd f_plus, f_minus;
+    encoding.Encode(plus, &f_plus);
+    encoding.Encode(minus, &f_minus);
+    for (int p = 0; p < n; ++p) {
+      const Eigen::VectorXd expected =
+          (f_plus.col(p) - f_minus.col(p)) / (2 * step);
+      EXPECT_LT(RelativeError(tangents.col(p * 3 + j), expected), 1e-8);
+    }
+  }
+  const Eigen::MatrixXd a = Eigen::MatrixXd::Random(27, n);
+  const Eigen::MatrixXd b = Eigen::MatrixXd::Random(27, 3 * n);
+  const auto loss = [&](const Eigen::MatrixXd& at) {
+    Eigen::MatrixXd f, t;
+    encoding.EncodeWithTangents(at, &f, &t);
+    return (a.array() * f.array()).sum() + (b.array() * t.array()).sum();
+  };
+  Eigen::MatrixXd analytic;
+  encoding.BackwardWithTangents(x, a, b, &analytic);
+  Eigen::MatrixXd numeric(3, n);
+  for (int i = 0; i < x.size(); ++i) {
+    Eigen::MatrixXd plus = x, minus = x;
+    plus.data()[i] += step;
+    minus.data()[i] -= step;
+    numeric.data()[i] = (loss(plus) - loss(minus)) / (2 * step);
+  }
+  EXPECT_LT(RelativeError(analytic, numeric), 1e-8);
 }
 
 }  // namespace

@@ -45,34 +45,44 @@ bool TermObjective::EvaluateTerm(const Entry& entry,
                                             : gradient + block_offsets_[index]);
   }
   std::vector<double> residuals(static_cast<size_t>(num_samples) * num_rows);
-  if (!term.Evaluate(
-          blocks.data(), 0, num_samples, residuals.data(), nullptr, nullptr)) {
-    return false;
-  }
   // d cost / d r = rho'(|r|^2) r per sample (Ceres' convention: cost = 1/2
   // rho(|r|^2)).
-  std::vector<double> residual_weights(residuals.size());
   double term_cost = 0.0;
-  for (int s = 0; s < num_samples; ++s) {
-    const double* r = residuals.data() + static_cast<size_t>(s) * num_rows;
-    double squared_norm = 0.0;
-    for (int k = 0; k < num_rows; ++k) squared_norm += r[k] * r[k];
-    double rho[3] = {squared_norm, 1.0, 0.0};
-    if (entry.loss != nullptr) entry.loss->Evaluate(squared_norm, rho);
-    term_cost += 0.5 * rho[0];
-    for (int k = 0; k < num_rows; ++k) {
-      residual_weights[static_cast<size_t>(s) * num_rows + k] = rho[1] * r[k];
+  const auto weight_function = [&](const double* all_residuals,
+                                   double* weights) {
+    for (int s = 0; s < num_samples; ++s) {
+      const double* r = all_residuals + static_cast<size_t>(s) * num_rows;
+      double squared_norm = 0.0;
+      for (int k = 0; k < num_rows; ++k) squared_norm += r[k] * r[k];
+      double rho[3] = {squared_norm, 1.0, 0.0};
+      if (entry.loss != nullptr) entry.loss->Evaluate(squared_norm, rho);
+      term_cost += 0.5 * rho[0];
+      if (weights == nullptr) continue;
+      for (int k = 0; k < num_rows; ++k) {
+        weights[static_cast<size_t>(s) * num_rows + k] = rho[1] * r[k];
+      }
     }
-  }
-  *cost += term_cost;
-  if (gradient == nullptr) return true;
-  std::vector<double> scratch(residuals.size());
-  return term.Evaluate(blocks.data(),
+  };
+  if (gradient == nullptr) {
+    if (!term.Evaluate(blocks.data(),
                        0,
                        num_samples,
-                       scratch.data(),
-                       residual_weights.data(),
-                       gradients.data());
+                       residuals.data(),
+                       nullptr,
+                       nullptr)) {
+      return false;
+    }
+    weight_function(residuals.data(), nullptr);
+  } else if (!term.EvaluateWithWeightFunction(blocks.data(),
+                                              0,
+                                              num_samples,
+                                              residuals.data(),
+                                              weight_function,
+                                              gradients.data())) {
+    return false;
+  }
+  *cost += term_cost;
+  return true;
 }
 
 bool TermObjective::Evaluate(const double* parameters,

@@ -1,0 +1,168 @@
+#include "cost_functions/canonical_terms.h"
+
+#include <glog/logging.h>
+
+namespace pina {
+namespace {
+
+// The pose conditioning input: one 69 x 1 column shared by all points, or none.
+Eigen::MatrixXd PoseColumn(const ShapeNetwork& network,
+                           const Eigen::VectorXd& body_pose) {
+  if (!network.options().pose_conditioning) return Eigen::MatrixXd();
+  CHECK_EQ(body_pose.size(), kBodyPoseDim);
+  return body_pose;
+}
+
+}  // namespace
+
+CanonicalSdfTerm::CanonicalSdfTerm(const ShapeNetwork* network,
+                                   Eigen::Matrix3Xd points,
+                                   Eigen::VectorXd target_sdf,
+                                   Eigen::VectorXd body_pose,
+                                   double weight)
+    : network_(network),
+      points_(std::move(points)),
+      target_sdf_(std::move(target_sdf)),
+      body_pose_(PoseColumn(*network, body_pose)),
+      weight_(weight),
+      sizes_{network->num_parameters()} {
+  CHECK_EQ(points_.cols(), target_sdf_.size());
+}
+
+bool CanonicalSdfTerm::Run(double const* const* parameters,
+                           int begin,
+                           int end,
+                           double* residuals,
+                           const double* residual_weights,
+                           const WeightFunction* weight_function,
+                           double* const* gradients) const {
+  const int count = end - begin;
+  const Eigen::MatrixXd points = points_.middleCols(begin, count);
+  ShapeNetwork::Workspace workspace;
+  Eigen::MatrixXd values;
+  const bool backward =
+      residual_weights != nullptr || weight_function != nullptr;
+  network_->Values(parameters[0],
+                   points,
+                   body_pose_,
+                   &values,
+                   backward ? &workspace : nullptr);
+  Eigen::Map<Eigen::VectorXd> r(residuals, count);
+  r = weight_ * (values.row(0).transpose() - target_sdf_.segment(begin, count));
+  std::vector<double> storage;
+  residual_weights = ResolveWeights(
+      residuals, count, residual_weights, weight_function, &storage);
+  if (residual_weights == nullptr || gradients[0] == nullptr)
+    return r.allFinite();
+  const Eigen::MatrixXd value_gradient =
+      weight_ * Eigen::Map<const Eigen::RowVectorXd>(residual_weights, count);
+  network_->Backward(parameters[0],
+                     workspace,
+                     value_gradient,
+                     Eigen::MatrixXd(),
+                     gradients[0],
+                     nullptr,
+                     nullptr);
+  return r.allFinite();
+}
+
+EikonalTerm::EikonalTerm(const ShapeNetwork* network,
+                         Eigen::Matrix3Xd points,
+                         Eigen::VectorXd body_pose,
+                         double weight)
+    : network_(network),
+      points_(std::move(points)),
+      body_pose_(PoseColumn(*network, body_pose)),
+      weight_(weight),
+      sizes_{network->num_parameters()} {}
+
+bool EikonalTerm::Run(double const* const* parameters,
+                      int begin,
+                      int end,
+                      double* residuals,
+                      const double* residual_weights,
+                      const WeightFunction* weight_function,
+                      double* const* gradients) const {
+  const int count = end - begin;
+  const Eigen::MatrixXd points = points_.middleCols(begin, count);
+  ShapeNetwork::Workspace workspace;
+  Eigen::MatrixXd values, spatial_gradients;
+  network_->ValuesAndGradients(parameters[0],
+                               points,
+                               body_pose_,
+                               &values,
+                               &spatial_gradients,
+                               &workspace);
+  Eigen::Map<Eigen::VectorXd> r(residuals, count);
+  r = weight_ * EikonalResidual(spatial_gradients);
+  std::vector<double> storage;
+  residual_weights = ResolveWeights(
+      residuals, count, residual_weights, weight_function, &storage);
+  if (residual_weights == nullptr || gradients[0] == nullptr)
+    return r.allFinite();
+  const Eigen::VectorXd residual_gradient =
+      weight_ * Eigen::Map<const Eigen::VectorXd>(residual_weights, count);
+  const Eigen::MatrixXd gradient_gradient =
+      EikonalResidualBackward(spatial_gradients, residual_gradient);
+  network_->Backward(parameters[0],
+                     workspace,
+                     Eigen::MatrixXd::Zero(1, count),
+                     gradient_gradient,
+                     gradients[0],
+                     nullptr,
+                     nullptr);
+  return r.allFinite();
+}
+
+SkinningWeightTerm::SkinningWeightTerm(const SkinningNetwork* network,
+                                       Eigen::Matrix3Xd points,
+                                       Eigen::MatrixXd target_weights,
+                                       double weight)
+    : network_(network),
+      points_(std::move(points)),
+      target_weights_(std::move(target_weights)),
+      weight_(weight),
+      sizes_{network->num_parameters()} {
+  CHECK_EQ(target_weights_.rows(), network->num_bones());
+  CHECK_EQ(target_weights_.cols(), points_.cols());
+}
+
+bool SkinningWeightTerm::Run(double const* const* parameters,
+                             int begin,
+                             int end,
+                             double* residuals,
+                             const double* residual_weights,
+                             const WeightFunction* weight_function,
+                             double* const* gradients) const {
+  const int count = end - begin;
+  const int num_bones = network_->num_bones();
+  const Eigen::MatrixXd points = points_.middleCols(begin, count);
+  SkinningNetwork::Workspace workspace;
+  Eigen::MatrixXd weights;
+  const bool backward =
+      residual_weights != nullptr || weight_function != nullptr;
+  network_->Weights(
+      parameters[0], points, &weights, backward ? &workspace : nullptr);
+  Eigen::Map<Eigen::MatrixXd> r(residuals, num_bones, count);
+  r = weight_ * (weights - target_weights_.middleCols(begin, count));
+  std::vector<double> storage;
+  residual_weights = ResolveWeights(residuals,
+                                    static_cast<size_t>(num_bones) * count,
+                                    residual_weights,
+                                    weight_function,
+                                    &storage);
+  if (residual_weights == nullptr || gradients[0] == nullptr)
+    return r.allFinite();
+  const Eigen::MatrixXd weight_gradient =
+      weight_ *
+      Eigen::Map<const Eigen::MatrixXd>(residual_weights, num_bones, count);
+  network_->Backward(parameters[0],
+                     workspace,
+                     weight_gradient,
+                     Eigen::MatrixXd(),
+                     gradients[0],
+                     nullptr);
+  return r.allFinite();
+}
+
+}  // namespace pina

@@ -1,0 +1,122 @@
+// Loss terms in canonical space, on the shape and skinning networks' weights:
+// the Eikonal regulariser of PINA (eq. 11) and the stage-1 pretraining targets
+// of the proxy body (its signed distance, its skinning weights at its vertices,
+// one-hot weights at its joints). Each is a ResidualTerm (residual_term.h) over
+// one parameter block, the network's weights; samples are fixed canonical
+// points.
+#ifndef PINA_CERES_COST_FUNCTIONS_CANONICAL_TERMS_H_
+#define PINA_CERES_COST_FUNCTIONS_CANONICAL_TERMS_H_
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "cost_functions/residual_term.h"
+#include "pina_ceres/field/shape_network.h"
+#include "pina_ceres/field/skinning_network.h"
+
+namespace pina {
+
+// r_s = weight (f_sdf(x_s, p) - sdf_s): the shape network reproduces target
+// signed distances (pretraining: the canonical body mesh's). `body_pose` (69 x
+// 1) conditions the network (ignored without pose conditioning).
+class CanonicalSdfTerm : public FusedResidualTerm<CanonicalSdfTerm> {
+ public:
+  CanonicalSdfTerm(const ShapeNetwork* network,
+                   Eigen::Matrix3Xd points,
+                   Eigen::VectorXd target_sdf,
+                   Eigen::VectorXd body_pose,
+                   double weight);
+
+  int num_samples() const override { return static_cast<int>(points_.cols()); }
+  int residuals_per_sample() const override { return 1; }
+  const std::vector<int>& parameter_block_sizes() const override {
+    return sizes_;
+  }
+
+ private:
+  friend class FusedResidualTerm<CanonicalSdfTerm>;
+  bool Run(double const* const* parameters,
+           int begin,
+           int end,
+           double* residuals,
+           const double* residual_weights,
+           const WeightFunction* weight_function,
+           double* const* gradients) const;
+
+  const ShapeNetwork* network_;
+  Eigen::Matrix3Xd points_;
+  Eigen::VectorXd target_sdf_;
+  Eigen::MatrixXd body_pose_;
+  double weight_;
+  std::vector<int> sizes_;
+};
+
+// r_s = weight (|grad_x f_sdf(x_s, p)| - 1) (PINA eq. 11 with squared loss;
+// IGR).
+class EikonalTerm : public FusedResidualTerm<EikonalTerm> {
+ public:
+  EikonalTerm(const ShapeNetwork* network,
+              Eigen::Matrix3Xd points,
+              Eigen::VectorXd body_pose,
+              double weight);
+
+  int num_samples() const override { return static_cast<int>(points_.cols()); }
+  int residuals_per_sample() const override { return 1; }
+  const std::vector<int>& parameter_block_sizes() const override {
+    return sizes_;
+  }
+
+ private:
+  friend class FusedResidualTerm<EikonalTerm>;
+  bool Run(double const* const* parameters,
+           int begin,
+           int end,
+           double* residuals,
+           const double* residual_weights,
+           const WeightFunction* weight_function,
+           double* const* gradients) const;
+
+  const ShapeNetwork* network_;
+  Eigen::Matrix3Xd points_;
+  Eigen::MatrixXd body_pose_;
+  double weight_;
+  std::vector<int> sizes_;
+};
+
+// r_s = weight (w(x_s) - w_s) (num_bones residuals per sample): the skinning
+// network reproduces target weights: the body model's at its canonical
+// vertices, or one-hot weights at the joints (SNARF's bootstrap, without which
+// training diverges).
+class SkinningWeightTerm : public FusedResidualTerm<SkinningWeightTerm> {
+ public:
+  SkinningWeightTerm(const SkinningNetwork* network,
+                     Eigen::Matrix3Xd points,
+                     Eigen::MatrixXd target_weights,  // num_bones x N.
+                     double weight);
+
+  int num_samples() const override { return static_cast<int>(points_.cols()); }
+  int residuals_per_sample() const override { return network_->num_bones(); }
+  const std::vector<int>& parameter_block_sizes() const override {
+    return sizes_;
+  }
+
+ private:
+  friend class FusedResidualTerm<SkinningWeightTerm>;
+  bool Run(double const* const* parameters,
+           int begin,
+           int end,
+           double* residuals,
+           const double* residual_weights,
+           const WeightFunction* weight_function,
+           double* const* gradients) const;
+
+  const SkinningNetwork* network_;
+  Eigen::Matrix3Xd points_;
+  Eigen::MatrixXd target_weights_;
+  double weight_;
+  std::vector<int> sizes_;
+};
+
+}  // namespace pina
+
+#endif  // PINA_CERES_COST_FUNCTIONS_CANONICAL_TERMS_H_

@@ -1,0 +1,48 @@
+// A learned avatar: the shape and skinning networks with their weights, the
+// body model they were learned on (a path, or the shipped default body), its
+// shape coefficients and the canonical pose, saved as one versioned file.
+//
+// File layout (".avatar"):
+//   line 1   "pina_avatar"
+//   line 2   a JSON header (one line): format_version, network options and
+//   weight
+//            counts, body_model, betas, canonical_pose
+//   rest     the shape network's weights, then the skinning network's, as
+//   float64
+//            little endian
+// Reading checks the magic, the version, the header and that the file holds
+// exactly the weights the header announces; every failure is an InputError
+// naming the file.
+#ifndef PINA_CERES_FIT_AVATAR_H_
+#define PINA_CERES_FIT_AVATAR_H_
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "pina_ceres/body/skeleton.h"
+#include "pina_ceres/field/shape_network.h"
+#include "pina_ceres/field/skinning_network.h"
+
+namespace pina {
+
+inline constexpr int kAvatarFormatVersion = 1;
+
+struct Avatar {
+  ShapeNetworkOptions shape_options;
+  SkinningNetworkOptions skinning_options;
+  std::vector<double> shape_parameters;  // ShapeNetwork(shape_options) layout.
+  std::vector<double>
+      skinning_parameters;  // SkinningNetwork(skinning_options) layout.
+  std::string body_model;   // Path of the SMPL .npz; empty = default body.
+  Eigen::VectorXd betas;    // Shape coefficients of the subject.
+  PoseVector canonical_pose = DaPose();  // The pose of canonical space.
+};
+
+// Atomic write (temporary file, then rename).
+void WriteAvatar(const std::string& path, const Avatar& avatar);
+Avatar ReadAvatar(const std::string& path);
+
+}  // namespace pina
+
+#endif  // PINA_CERES_FIT_AVATAR_H_

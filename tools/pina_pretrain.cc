@@ -1,0 +1,199 @@
+// pina_pretrain: stage 1 of PINA, the shape and skinning networks pretrained in
+// canonical space on the proxy body (see pina_ceres/fit/pretrain.h).
+//
+//   pina_pretrain --output_dir=OUT [--body_model=smpl.npz] [--time_limit=60]
+//
+// writes OUT/pretrained.avatar, OUT/canonical.ply (the avatar's zero level
+// set), OUT/canonical_body.ply (the proxy body), OUT/losses.csv and
+// OUT/pina_pretrain.log.
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "pina_ceres/body/body_model.h"
+#include "pina_ceres/data/sequence_flags.h"  // --body_model.
+#include "pina_ceres/fit/avatar.h"
+#include "pina_ceres/fit/pretrain.h"
+#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/util/error.h"
+#include "pina_ceres/util/file.h"
+#include "pina_ceres/util/tool_main.h"
+
+DEFINE_string(output_dir,
+              "",
+              "Folder for pretrained.avatar, meshes, losses.csv and the log.");
+DEFINE_string(betas,
+              "",
+              "Comma-separated shape coefficients (empty = mean shape).");
+DEFINE_string(shape_widths,
+              "256,256,256,256",
+              "Hidden widths of the shape network.");
+DEFINE_int32(shape_skip_layer,
+             2,
+             "Layer that gets the input again (0 = none).");
+DEFINE_int32(num_frequencies,
+             6,
+             "Positional-encoding frequencies of the shape network.");
+DEFINE_string(skinning_widths,
+              "128,128,128,128",
+              "Hidden widths of the skinning network.");
+DEFINE_double(time_limit, 60.0, "Seconds of L-BFGS.");
+DEFINE_int32(max_iterations, 5000, "L-BFGS iterations at most.");
+DEFINE_int32(num_near_surface_points, 8000, "Near-surface SDF samples.");
+DEFINE_int32(num_uniform_points,
+             2000,
+             "Uniform SDF samples in the padded body box.");
+DEFINE_int32(mesh_resolution,
+             128,
+             "Grid samples along the longest side for canonical.ply.");
+DEFINE_uint64(seed, 1, "Random seed.");
+
+namespace pina {
+namespace {
+
+std::vector<double> ParseList(const std::string& flag,
+                              const std::string& text) {
+  std::vector<double> values;
+  std::stringstream stream(text);
+  std::string item;
+  while (std::getline(stream, item, ',')) {
+    size_t used = 0;
+    double value = 0;
+    try {
+      value = std::stod(item, &used);
+    } catch (const std::logic_error&) {
+      used = 0;
+    }
+    PINA_INPUT_CHECK(used == item.size() && used > 0,
+                     "--",
+                     flag,
+                     ": '",
+                     item,
+                     "' is not a number");
+    values.push_back(value);
+  }
+  return values;
+}
+
+std::vector<int> ParseWidths(const std::string& flag, const std::string& text) {
+  std::vector<int> widths;
+  for (double value : ParseList(flag, text)) {
+    PINA_INPUT_CHECK(value >= 1 && value == static_cast<int>(value),
+                     "--",
+                     flag,
+                     ": widths must be positive whole numbers");
+    widths.push_back(static_cast<int>(value));
+  }
+  PINA_INPUT_CHECK(!widths.empty(), "--", flag, " is empty");
+  return widths;
+}
+
+int Run() {
+  const std::string output_dir = ResolveFlagPath("output_dir");
+  PINA_INPUT_CHECK(!output_dir.empty(),
+                   "no output folder given (--output_dir)");
+  PINA_INPUT_CHECK(FLAGS_time_limit > 0 && FLAGS_max_iterations > 0,
+                   "--time_limit and --max_iterations must be positive");
+  PINA_INPUT_CHECK(FLAGS_mesh_resolution >= 8,
+                   "--mesh_resolution must be at least 8");
+  PINA_INPUT_CHECK(
+      FLAGS_num_near_surface_points > 0 && FLAGS_num_uniform_points >= 0,
+      "sample counts must be positive");
+  const BodyModel body = LoadBodyModelOrDefault(ResolveFlagPath("body_model"));
+
+  Avatar avatar;
+  avatar.body_model = ResolveFlagPath("body_model");
+  const std::vector<double> betas = ParseList("betas", FLAGS_betas);
+  PINA_INPUT_CHECK(static_cast<int>(betas.size()) <= body.num_betas(),
+                   "--betas: ",
+                   betas.size(),
+                   " values but the body model has ",
+                   body.num_betas());
+  avatar.betas = Eigen::Map<const Eigen::VectorXd>(betas.data(), betas.size());
+  avatar.shape_options.hidden_widths =
+      ParseWidths("shape_widths", FLAGS_shape_widths);
+  const int num_shape_layers =
+      static_cast<int>(avatar.shape_options.hidden_widths.size());
+  PINA_INPUT_CHECK(
+      FLAGS_shape_skip_layer >= 0 && FLAGS_shape_skip_layer <= num_shape_layers,
+      "--shape_skip_layer must be in 0..",
+      num_shape_layers);
+  avatar.shape_options.skip_layers.clear();
+  if (FLAGS_shape_skip_layer > 0)
+    avatar.shape_options.skip_layers = {FLAGS_shape_skip_layer};
+  PINA_INPUT_CHECK(FLAGS_num_frequencies >= 0 && FLAGS_num_frequencies <= 12,
+                   "--num_frequencies must be in 0..12");
+  avatar.shape_options.num_frequencies = FLAGS_num_frequencies;
+  avatar.skinning_options.hidden_widths =
+      ParseWidths("skinning_widths", FLAGS_skinning_widths);
+
+  PretrainOptions options;
+  options.time_limit_seconds = FLAGS_time_limit;
+  options.max_iterations = FLAGS_max_iterations;
+  options.num_near_surface_points = FLAGS_num_near_surface_points;
+  options.num_uniform_points = FLAGS_num_uniform_points;
+  options.seed = FLAGS_seed;
+
+  CreateDirectories(output_dir);
+  LogToFile(JoinPath(output_dir, "pina_pretrain.log"));
+  LOG(INFO) << "pina_pretrain: body '" << body.source << "' ("
+            << body.num_vertices() << " vertices), shape network "
+            << FLAGS_shape_widths << ", skinning network "
+            << FLAGS_skinning_widths << ", " << FLAGS_time_limit
+            << " s at most";
+  const PretrainResult result =
+      PretrainAvatar(body, avatar, options, [](const PretrainIteration& row) {
+        if (row.iteration % 25 != 0) return;
+        LOG(INFO) << "stage 1 (canonical pretraining): iteration "
+                  << row.iteration << ", loss " << row.cost << ", "
+                  << row.seconds << " s, about "
+                  << std::max(0.0, FLAGS_time_limit - row.seconds) << " s left";
+      });
+  LOG(INFO) << "stage 1 done: " << result.solver_report;
+  LOG(INFO) << "near-surface SDF RMS "
+            << 1000 * result.initial_errors.near_surface_sdf_rms << " mm -> "
+            << 1000 * result.final_errors.near_surface_sdf_rms
+            << " mm; skinning L1 " << result.initial_errors.skinning_l1
+            << " -> " << result.final_errors.skinning_l1;
+
+  WriteAvatar(JoinPath(output_dir, "pretrained.avatar"), result.avatar);
+  const TriangleMesh body_mesh =
+      CanonicalBodyMesh(body, avatar.betas, avatar.canonical_pose);
+  WriteMesh(JoinPath(output_dir, "canonical_body.ply"), body_mesh);
+  Eigen::Vector3d box_min, box_max;
+  body_mesh.BoundingBox(&box_min, &box_max);
+  const Eigen::Vector3d padding = Eigen::Vector3d::Constant(0.05);
+  WriteMesh(JoinPath(output_dir, "canonical.ply"),
+            ExtractCanonicalMesh(result.avatar,
+                                 box_min - padding,
+                                 box_max + padding,
+                                 FLAGS_mesh_resolution));
+  WriteFileAtomically(
+      JoinPath(output_dir, "losses.csv"), [&](const std::string& temp) {
+        std::ofstream csv(temp);
+        csv << "stage,iteration,seconds,loss,gradient_norm\n";
+        for (const PretrainIteration& row : result.iterations) {
+          csv << "pretrain," << row.iteration << ',' << row.seconds << ','
+              << row.cost << ',' << row.gradient_norm << '\n';
+        }
+        PINA_INPUT_CHECK(csv.good(), temp, ": cannot write");
+      });
+  LOG(INFO) << "wrote " << JoinPath(output_dir, "pretrained.avatar")
+            << " and canonical.ply";
+  return 0;
+}
+
+}  // namespace
+}  // namespace pina
+
+int main(int argc, char** argv) {
+  return pina::RunTool(
+      argc,
+      argv,
+      "Pretrains an avatar's networks on the proxy body in canonical space.\n"
+      "  pina_pretrain --output_dir=OUT [--body_model=smpl.npz]",
+      pina::Run);
+}
