@@ -1,14 +1,15 @@
 # The pina_ceres library, one shared library per module. Bottom to top (a module uses only
 # those listed before it):
-#   util -> field (networks) -> io -> geometry -> body -> data -> synth
-#   (deform, fit and eval come later)
-# cost_functions/ (top level) builds on them. pina_ceres::pina_ceres links them all.
+#   util -> field (networks) -> io -> geometry -> body -> data -> deform -> synth
+# cost_functions/ (top level) builds on them, and fit (training, avatars) on
+# cost_functions. pina_ceres::pina_ceres links them all.
 add_subdirectory(util)
 add_subdirectory(field)
 add_subdirectory(io)
 add_subdirectory(geometry)
 add_subdirectory(body)
 add_subdirectory(data)
+add_subdirectory(deform)
 add_subdirectory(synth)
 add_subdirectory(fit)  # Uses cost_functions/ (top level) for its terms.
 
