@@ -1,17 +1,19 @@
-// Proxy-body SDF throughput: MeshDistanceField::SignedDistances against the shipped default
-// body (MakeDefaultBody(): its v_template and faces), for the two query distributions of
-// the training loss: near the surface (area-uniform surface samples plus isotropic Gaussian
-// noise of sigma 1 cm and 5 cm) and uniform in the body's bounding box padded by 10 cm.
-// Queries are in random order, as the training loss draws them.
+// Proxy-body SDF throughput: MeshDistanceField::SignedDistances against the
+// shipped default body (MakeDefaultBody(): its v_template and faces), for the
+// two query distributions of the training loss: near the surface (area-uniform
+// surface samples plus isotropic Gaussian noise of sigma 1 cm and 5 cm) and
+// uniform in the body's bounding box padded by 10 cm. Queries are in random
+// order, as the training loss draws them.
 //
 //   cmake --build <build> --target proxy_sdf_bench -j1
 //   <build>/bench/proxy_sdf_bench
-// items_per_second is SDF queries per second (the target is >= 2M/s on 2 threads).
-#include <random>
-#include <vector>
+// items_per_second is SDF queries per second (the target is >= 2M/s on 2
+// threads).
+#include <benchmark/benchmark.h>
 
 #include <Eigen/Core>
-#include <benchmark/benchmark.h>
+#include <random>
+#include <vector>
 
 #include "pina_ceres/body/default_body.h"
 #include "pina_ceres/geometry/mesh_distance.h"
@@ -41,17 +43,20 @@ const TriangleMesh& DefaultBodyMesh() {
 }
 
 const MeshDistanceField& DefaultBodyField() {
-  static const MeshDistanceField* const field = new MeshDistanceField(DefaultBodyMesh());
+  static const MeshDistanceField* const field =
+      new MeshDistanceField(DefaultBodyMesh());
   return *field;
 }
 
 std::vector<Eigen::Vector3d> NearSurfaceQueries(double sigma) {
-  const SurfaceSamples samples = SampleSurface(DefaultBodyMesh(), kNumQueries, 1);
+  const SurfaceSamples samples =
+      SampleSurface(DefaultBodyMesh(), kNumQueries, 1);
   std::mt19937_64 rng(2);
   std::normal_distribution<double> noise(0.0, sigma);
   std::vector<Eigen::Vector3d> queries(kNumQueries);
   for (int i = 0; i < kNumQueries; ++i) {
-    queries[i] = samples.points[i] + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    queries[i] =
+        samples.points[i] + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
   }
   return queries;
 }
@@ -65,7 +70,8 @@ std::vector<Eigen::Vector3d> UniformQueries() {
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
   std::vector<Eigen::Vector3d> queries(kNumQueries);
   for (Eigen::Vector3d& q : queries) {
-    q = lo + Eigen::Vector3d(uniform(rng), uniform(rng), uniform(rng)).cwiseProduct(hi - lo);
+    q = lo + Eigen::Vector3d(uniform(rng), uniform(rng), uniform(rng))
+                 .cwiseProduct(hi - lo);
   }
   return queries;
 }
@@ -83,37 +89,44 @@ void RunSignedDistances(benchmark::State& state,
     benchmark::DoNotOptimize(sdf.data());
   }
   SetNumThreads(0);
-  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(queries.size()));
+  state.SetItemsProcessed(state.iterations() *
+                          static_cast<int64_t>(queries.size()));
   state.counters["queries"] = static_cast<double>(queries.size());
   state.counters["faces"] = DefaultBodyMesh().num_faces();
 }
 
-// The same queries one at a time through SignedDistance (no batch reordering), for
-// callers that cannot batch.
-void RunSingleQueries(benchmark::State& state, const std::vector<Eigen::Vector3d>& queries) {
+// The same queries one at a time through SignedDistance (no batch reordering),
+// for callers that cannot batch.
+void RunSingleQueries(benchmark::State& state,
+                      const std::vector<Eigen::Vector3d>& queries) {
   const MeshDistanceField& field = DefaultBodyField();
   SetNumThreads(static_cast<int>(state.range(0)));
   std::vector<double> sdf(queries.size());
   for (auto _ : state) {
-    ParallelFor(0, static_cast<int64_t>(queries.size()),
-                [&](int64_t i) { sdf[i] = field.SignedDistance(queries[i]); });
+    ParallelFor(0, static_cast<int64_t>(queries.size()), [&](int64_t i) {
+      sdf[i] = field.SignedDistance(queries[i]);
+    });
     benchmark::DoNotOptimize(sdf.data());
   }
   SetNumThreads(0);
-  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(queries.size()));
+  state.SetItemsProcessed(state.iterations() *
+                          static_cast<int64_t>(queries.size()));
   state.counters["queries"] = static_cast<double>(queries.size());
 }
 
 const std::vector<Eigen::Vector3d>& Near1cm() {
-  static const auto* const q = new std::vector<Eigen::Vector3d>(NearSurfaceQueries(0.01));
+  static const auto* const q =
+      new std::vector<Eigen::Vector3d>(NearSurfaceQueries(0.01));
   return *q;
 }
 const std::vector<Eigen::Vector3d>& Near5cm() {
-  static const auto* const q = new std::vector<Eigen::Vector3d>(NearSurfaceQueries(0.05));
+  static const auto* const q =
+      new std::vector<Eigen::Vector3d>(NearSurfaceQueries(0.05));
   return *q;
 }
 const std::vector<Eigen::Vector3d>& Uniform() {
-  static const auto* const q = new std::vector<Eigen::Vector3d>(UniformQueries());
+  static const auto* const q =
+      new std::vector<Eigen::Vector3d>(UniformQueries());
   return *q;
 }
 

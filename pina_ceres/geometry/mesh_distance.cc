@@ -1,12 +1,14 @@
-// MeshDistanceField: BVH construction and traversal, pseudo-normals, winding numbers.
+// MeshDistanceField: BVH construction and traversal (vectorised box and
+// triangle distances, Morton-ordered batches), pseudo-normals, winding numbers.
 #include "pina_ceres/geometry/mesh_distance.h"
 
-#include <algorithm>
-#include <cmath>
-#include <utility>
+#include <glog/logging.h>
 
 #include <Eigen/Geometry>
-#include <glog/logging.h>
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <utility>
 
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/parallel.h"
@@ -14,15 +16,25 @@
 namespace pina {
 namespace {
 
-#ifdef PINA_MESH_DISTANCE_STATS
-#define STAT(x) x
-#else
-#define STAT(x)
-#endif
-
-constexpr int kLeafSize = 4;
 constexpr int kMaxDepth = 60;
 constexpr double kPi = 3.14159265358979323846;
+// Pruning margin relative to the coordinate magnitude (see GroupDistances2).
+constexpr double kRelativeMargin = 5e-5;
+// sin^2 of the largest corner angle below which a triangle counts as a needle:
+// its float interior test is ill conditioned, so it only gets the plane
+// distance as lower bound.
+constexpr double kNeedleSin2 = 0.05;
+// Batches are cut into chunks of consecutive Morton-ordered queries; a query
+// passes its closest leaf on to the next one within its chunk.
+constexpr int kChunkSize = 512;
+constexpr int64_t kMinBatchToSort = 64;
+
+// GCC/Clang vector extensions: 8 floats are one AVX register (two SSE registers
+// without AVX), 4 floats one SSE register.
+typedef float Float8 __attribute__((vector_size(32), aligned(32)));
+typedef int32_t Int8 __attribute__((vector_size(32), aligned(32)));
+typedef float Float4 __attribute__((vector_size(16), aligned(16)));
+typedef int32_t Int4 __attribute__((vector_size(16), aligned(16)));
 
 Eigen::Vector3d ClosestPointOnSegment(const Eigen::Vector3d& query,
                                       const Eigen::Vector3d& a,
@@ -34,7 +46,141 @@ Eigen::Vector3d ClosestPointOnSegment(const Eigen::Vector3d& query,
   return a + t * ab;
 }
 
+// Spreads the low 10 bits of x to every third bit.
+uint32_t SpreadBits10(uint32_t x) {
+  x &= 0x3ff;
+  x = (x | (x << 16)) & 0x030000ff;
+  x = (x | (x << 8)) & 0x0300f00f;
+  x = (x | (x << 4)) & 0x030c30c3;
+  x = (x | (x << 2)) & 0x09249249;
+  return x;
+}
+
+// Sorts keys by their bits 32..61 (a 30-bit Morton code above a 32-bit index):
+// three counting-sort passes of 10 bits, O(n), stable.
+void RadixSortMortonKeys(std::vector<uint64_t>* keys) {
+  std::vector<uint64_t> buffer(keys->size());
+  std::vector<uint32_t> offsets(1024);
+  for (int pass = 0; pass < 3; ++pass) {
+    const int shift = 32 + 10 * pass;
+    std::fill(offsets.begin(), offsets.end(), 0);
+    for (const uint64_t key : *keys) ++offsets[(key >> shift) & 1023];
+    uint32_t sum = 0;
+    for (uint32_t& offset : offsets) {
+      const uint32_t count = offset;
+      offset = sum;
+      sum += count;
+    }
+    for (const uint64_t key : *keys)
+      buffer[offsets[(key >> shift) & 1023]++] = key;
+    keys->swap(buffer);
+  }
+}
+
+inline Float8 Clamp01(Float8 x) {
+  const Float8 zero = {}, one = zero + 1.0f;
+  x = x > zero ? x : zero;
+  return x < one ? x : one;
+}
+
+// Field indices of TriangleGroup::value (checked against the class's enum in
+// VisitGroup, which may name the private type).
+// clang-format off
+enum GroupField {
+  kAx, kAy, kAz, kUx, kUy, kUz, kVx, kVy, kVz, kNx, kNy, kNz,
+  kIuu, kIuv, kIvv, kInvUU, kInvVV, kUUmUV, kInvWW, kNumGroupFields
+};
+// clang-format on
+
+// Approximate squared distances from q (relative to the field's centre) to the
+// triangles of a group, all lanes at once. For a triangle with corner a and
+// edges u = b - a, v = c - a, the barycentric coordinates (s, t) of q's
+// projection onto the plane decide whether the projection lies inside. If so,
+// the result is the squared plane distance (n . (q - a))^2; otherwise the
+// closest point is on an edge, and the result is the minimum over the three
+// clamped segment projections. Each candidate is the squared norm of a
+// difference computed directly (no cancellation of large terms).
+//
+// Error analysis (eps = 2^-24, M = |q| + max |vertex|, relative to the
+// centre): float rounding moves the corners by <= 2 eps M; the edge and plane
+// distances then carry errors of a few eps M. The interior test can only
+// misclassify when the true projection is within 2 eps M / sin^2(angle at a)
+// of an edge, which changes the result by no more than that; the largest angle
+// is at a, and needles (sin^2 < kNeedleSin2) have zero interior coefficients,
+// so s = t = 0 always counts as inside and they get the plane distance, a
+// lower bound. Degenerate and nearly collinear triangles have a zero normal
+// (bound 0: always tested exactly). So for the accurate lanes
+// |sqrt(result) - distance| < 50 eps M < kRelativeMargin M, and for the others
+// sqrt(result) < distance + 50 eps M.
+inline Float8 GroupDistances2(const float (&g)[kNumGroupFields][8],
+                              float qx,
+                              float qy,
+                              float qz) {
+  auto field = [&g](int f) { return *reinterpret_cast<const Float8*>(g[f]); };
+  const Float8 zero = {};
+  const Float8 px = qx - field(kAx), py = qy - field(kAy), pz = qz - field(kAz);
+  const Float8 ux = field(kUx), uy = field(kUy), uz = field(kUz);
+  const Float8 vx = field(kVx), vy = field(kVy), vz = field(kVz);
+  const Float8 d1 = ux * px + uy * py + uz * pz;
+  const Float8 d2 = vx * px + vy * py + vz * pz;
+  // Projection (s, t) onto the plane: [uu uv; uv vv] (s, t) = (d1, d2).
+  const Float8 s = d1 * field(kIvv) - d2 * field(kIuv);
+  const Float8 t = d2 * field(kIuu) - d1 * field(kIuv);
+  const Int8 inside = (s >= zero) & (t >= zero) & (s + t <= zero + 1.0f);
+  const Float8 plane = field(kNx) * px + field(kNy) * py + field(kNz) * pz;
+  // Edge a-b.
+  const Float8 sab = Clamp01(d1 * field(kInvUU));
+  const Float8 ex = px - sab * ux, ey = py - sab * uy, ez = pz - sab * uz;
+  const Float8 edge_ab = ex * ex + ey * ey + ez * ez;
+  // Edge a-c.
+  const Float8 tac = Clamp01(d2 * field(kInvVV));
+  const Float8 fx = px - tac * vx, fy = py - tac * vy, fz = pz - tac * vz;
+  const Float8 edge_ac = fx * fx + fy * fy + fz * fz;
+  // Edge b-c: (q - b) . (c - b) = d2 - d1 + uu - uv.
+  const Float8 wbc = Clamp01((d2 - d1 + field(kUUmUV)) * field(kInvWW));
+  const Float8 gx = px - ux - wbc * (vx - ux), gy = py - uy - wbc * (vy - uy),
+               gz = pz - uz - wbc * (vz - uz);
+  const Float8 edge_bc = gx * gx + gy * gy + gz * gz;
+  Float8 edge = edge_ab < edge_ac ? edge_ab : edge_ac;
+  edge = edge < edge_bc ? edge : edge_bc;
+  return inside ? plane * plane : edge;
+}
+
+// Bit l set where lane l of the comparison result is true.
+inline int LaneMask(Int8 condition) {
+#ifdef __AVX__
+  return __builtin_ia32_movmskps256(reinterpret_cast<Float8>(condition));
+#else
+  int mask = 0;
+  for (int lane = 0; lane < 8; ++lane) mask |= (condition[lane] & 1) << lane;
+  return mask;
+#endif
+}
+
+// Smallest lane.
+inline float MinLane(Float8 x) {
+  const Float4 lo = {x[0], x[1], x[2], x[3]}, hi = {x[4], x[5], x[6], x[7]};
+  Float4 m = lo < hi ? lo : hi;
+  const Float4 swapped = {m[2], m[3], m[0], m[1]};
+  m = m < swapped ? m : swapped;
+  return std::min(m[0], m[1]);
+}
+
 }  // namespace
+
+// A node of the binary build tree; a leaf (children -1) holds the faces
+// order[begin, end).
+struct MeshDistanceField::BuildNode {
+  Eigen::Vector3d lo, hi;
+  int children[2] = {-1, -1};
+  int begin = 0, end = 0;
+
+  bool leaf() const { return children[0] < 0; }
+  double area() const {
+    const Eigen::Vector3d d = hi - lo;
+    return d.x() * d.y() + d.y() * d.z() + d.z() * d.x();
+  }
+};
 
 Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& query,
                                        const Eigen::Vector3d& a,
@@ -83,15 +229,18 @@ Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& query,
   }
   const double sum = va + vb + vc;
   if (!(sum > 0)) {
-    // Degenerate (collinear or coincident corners): the closest point is on an edge.
+    // Degenerate (collinear or coincident corners): the closest point is on
+    // an edge.
     const Eigen::Vector3d candidates[3] = {ClosestPointOnSegment(query, a, b),
                                            ClosestPointOnSegment(query, b, c),
                                            ClosestPointOnSegment(query, c, a)};
-    const TriangleFeature edges[3] = {
-        TriangleFeature::kEdge01, TriangleFeature::kEdge12, TriangleFeature::kEdge20};
+    const TriangleFeature edges[3] = {TriangleFeature::kEdge01,
+                                      TriangleFeature::kEdge12,
+                                      TriangleFeature::kEdge20};
     int best = 0;
     for (int k = 1; k < 3; ++k) {
-      if ((candidates[k] - query).squaredNorm() < (candidates[best] - query).squaredNorm()) {
+      if ((candidates[k] - query).squaredNorm() <
+          (candidates[best] - query).squaredNorm()) {
         best = k;
       }
     }
@@ -119,11 +268,13 @@ MeshDistanceField::MeshDistanceField(const TriangleMesh& mesh)
     }
   }
 
-  // Face normals, angle-weighted vertex normals, and edge normals (sum of the normals of the
-  // faces sharing the edge, found by sorting the edges by their vertex pair).
+  // Face normals, angle-weighted vertex normals, and edge normals (sum of the
+  // normals of the faces sharing the edge, found by sorting the edges by their
+  // vertex pair).
   face_normals_.resize(num_faces);
   vertex_normals_.assign(num_vertices, Eigen::Vector3d::Zero());
-  std::vector<std::pair<uint64_t, int>> edges;  // (vertex pair key, 3 * face + edge).
+  // (vertex pair key, 3 * face + edge).
+  std::vector<std::pair<uint64_t, int>> edges;
   edges.reserve(3 * static_cast<size_t>(num_faces));
   for (int f = 0; f < num_faces; ++f) {
     face_normals_[f] = mesh.FaceNormal(f);
@@ -145,7 +296,8 @@ MeshDistanceField::MeshDistanceField(const TriangleMesh& mesh)
     if (norm > 0) n /= norm;
   }
   std::sort(edges.begin(), edges.end());
-  edge_normals_.assign(3 * static_cast<size_t>(num_faces), Eigen::Vector3d::Zero());
+  edge_normals_.assign(3 * static_cast<size_t>(num_faces),
+                       Eigen::Vector3d::Zero());
   for (size_t i = 0; i < edges.size();) {
     size_t j = i;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -159,7 +311,7 @@ MeshDistanceField::MeshDistanceField(const TriangleMesh& mesh)
     i = j;
   }
 
-  // BVH.
+  // BVH over groups of triangles.
   Eigen::Vector3d lo, hi;
   mesh.BoundingBox(&lo, &hi);
   center_ = 0.5 * (lo + hi);
@@ -167,200 +319,593 @@ MeshDistanceField::MeshDistanceField(const TriangleMesh& mesh)
   std::vector<Eigen::Vector3d> centroids(num_faces);
   std::vector<int> order(num_faces);
   for (int f = 0; f < num_faces; ++f) {
-    centroids[f] =
-        (vertices_[faces_[f][0]] + vertices_[faces_[f][1]] + vertices_[faces_[f][2]]) / 3.0;
+    centroids[f] = (vertices_[faces_[f][0]] + vertices_[faces_[f][1]] +
+                    vertices_[faces_[f][2]]) /
+                   3.0;
     order[f] = f;
   }
-  nodes_.reserve(std::max(1, 2 * num_faces / kLeafSize + 1));
-  nodes_.emplace_back();  // The root.
-  if (num_faces <= kLeafSize) {
-    // One leaf (or nothing) under the root; the other slot stays empty.
-    BuildResult empty{0, -1, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-    SetChild(0, 1, empty);
-    if (num_faces == 0) {
-      SetChild(0, 0, empty);
-    } else {
-      SetChild(0, 0, Build(&order, centroids, 0, num_faces, 1));
-    }
+  const int num_groups = (num_faces + kGroupSize - 1) / kGroupSize;
+  groups_.reserve(num_groups);
+  group_sizes_.reserve(num_groups);
+  group_accurate_lanes_.reserve(num_groups);
+  leaf_triangles_.reserve(static_cast<size_t>(num_groups) * kGroupSize);
+  leaf_faces_.reserve(static_cast<size_t>(num_groups) * kGroupSize);
+  std::vector<BuildNode> tree;
+  tree.reserve(2 * static_cast<size_t>(num_groups) + 1);
+  if (num_faces > 0) BuildTree(centroids, 0, num_faces, 0, &order, &tree);
+  if (num_faces > kGroupSize) {
+    Collapse(tree, 0, order);  // Node 0, the root.
   } else {
-    // Build() makes node 0 itself when the range needs an inner node; undo the placeholder.
-    nodes_.clear();
-    Build(&order, centroids, 0, num_faces, 0);
-  }
-  leaf_triangles_.resize(num_faces);
-  leaf_bounds_.resize(num_faces);
-  leaf_faces_ = order;
-  for (int i = 0; i < num_faces; ++i) {
-    const Eigen::Vector3i& face = faces_[order[i]];
-    LeafTriangle& t = leaf_triangles_[i];
-    t.a = vertices_[face[0]];
-    t.b = vertices_[face[1]];
-    t.c = vertices_[face[2]];
-    const Eigen::Vector3d a = t.a - center_, b = t.b - center_, c = t.c - center_;
-    const Eigen::Vector3d& normal = face_normals_[order[i]];
-    // Centre of the bounding box: not the smallest sphere, but cheap and never wrong.
-    const Eigen::Vector3d center = 0.5 * (a.cwiseMin(b).cwiseMin(c) + a.cwiseMax(b).cwiseMax(c));
-    const double radius = std::max({(a - center).norm(), (b - center).norm(), (c - center).norm()});
-    LeafBounds& bounds = leaf_bounds_[i];
-    for (int k = 0; k < 3; ++k) {
-      bounds.normal[k] = static_cast<float>(normal[k]);
-      bounds.center[k] = static_cast<float>(center[k]);
+    // The root holds the only group (or nothing).
+    Node& root = nodes_.emplace_back();
+    for (int slot = 0; slot < kNodeWidth; ++slot) {
+      for (int axis = 0; axis < 3; ++axis) {
+        root.lo[axis][slot] = std::numeric_limits<float>::infinity();
+        root.hi[axis][slot] = -std::numeric_limits<float>::infinity();
+      }
+      root.child[slot] = 0;
+      root.count[slot] = -1;
     }
-    bounds.plane_offset = static_cast<float>(normal.dot(a));
-    bounds.radius = static_cast<float>(radius);
-  }
-}
-
-void MeshDistanceField::SetChild(int node, int slot, const BuildResult& result) {
-  Node& n = nodes_[node];
-  n.child[slot] = result.child;
-  n.count[slot] = result.count;
-  for (int axis = 0; axis < 3; ++axis) {
-    if (result.count < 0) {
-      n.lo[axis][slot] = std::numeric_limits<float>::infinity();
-      n.hi[axis][slot] = -std::numeric_limits<float>::infinity();
-    } else {
-      // Rounded outwards; the traversal adds a margin for the query's rounding.
-      n.lo[axis][slot] = std::nextafter(static_cast<float>(result.lo[axis] - center_[axis]),
-                                        -std::numeric_limits<float>::infinity());
-      n.hi[axis][slot] = std::nextafter(static_cast<float>(result.hi[axis] - center_[axis]),
-                                        std::numeric_limits<float>::infinity());
+    if (num_faces > 0) {
+      nodes_[0].child[0] = MakeGroup(order, 0, num_faces);
+      nodes_[0].count[0] = num_faces;
+      for (int axis = 0; axis < 3; ++axis) {
+        nodes_[0].lo[axis][0] =
+            std::nextafter(static_cast<float>(tree[0].lo[axis] - center_[axis]),
+                           -std::numeric_limits<float>::infinity());
+        nodes_[0].hi[axis][0] =
+            std::nextafter(static_cast<float>(tree[0].hi[axis] - center_[axis]),
+                           std::numeric_limits<float>::infinity());
+      }
     }
   }
 }
 
-MeshDistanceField::BuildResult MeshDistanceField::Build(
-    std::vector<int>* order,
-    const std::vector<Eigen::Vector3d>& centroids,
-    int begin,
-    int end,
-    int depth) {
-  BuildResult result;
-  result.lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  result.hi = -result.lo;
-  Eigen::Vector3d centroid_lo = result.lo, centroid_hi = result.hi;
+int MeshDistanceField::BuildTree(const std::vector<Eigen::Vector3d>& centroids,
+                                 int begin,
+                                 int end,
+                                 int depth,
+                                 std::vector<int>* order,
+                                 std::vector<BuildNode>* tree) const {
+  CHECK_LE(depth, kMaxDepth) << "BVH too deep";
+  const int index = static_cast<int>(tree->size());
+  tree->emplace_back();
+  BuildNode node;
+  node.begin = begin;
+  node.end = end;
+  node.lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  node.hi = -node.lo;
+  Eigen::Vector3d centroid_lo = node.lo, centroid_hi = node.hi;
   for (int i = begin; i < end; ++i) {
     const int f = (*order)[i];
     for (int k = 0; k < 3; ++k) {
-      result.lo = result.lo.cwiseMin(vertices_[faces_[f][k]]);
-      result.hi = result.hi.cwiseMax(vertices_[faces_[f][k]]);
+      node.lo = node.lo.cwiseMin(vertices_[faces_[f][k]]);
+      node.hi = node.hi.cwiseMax(vertices_[faces_[f][k]]);
     }
     centroid_lo = centroid_lo.cwiseMin(centroids[f]);
     centroid_hi = centroid_hi.cwiseMax(centroids[f]);
   }
-  if (end - begin <= kLeafSize || depth >= kMaxDepth) {
-    CHECK_LE(end - begin, kLeafSize * 64) << "BVH too deep";
-    result.child = begin;
-    result.count = end - begin;
-    max_depth_ = std::max(max_depth_, depth);
-    return result;
+  if (end - begin > kGroupSize) {
+    int axis = 0;
+    (centroid_hi - centroid_lo).maxCoeff(&axis);
+    // The left half gets a whole number of full groups, so that all groups but
+    // one per subtree are full.
+    const int num_groups = (end - begin + kGroupSize - 1) / kGroupSize;
+    const int middle = begin + kGroupSize * ((num_groups + 1) / 2);
+    std::nth_element(
+        order->begin() + begin,
+        order->begin() + middle,
+        order->begin() + end,
+        [&](int f, int g) { return centroids[f][axis] < centroids[g][axis]; });
+    node.children[0] =
+        BuildTree(centroids, begin, middle, depth + 1, order, tree);
+    node.children[1] =
+        BuildTree(centroids, middle, end, depth + 1, order, tree);
   }
-  int axis = 0;
-  (centroid_hi - centroid_lo).maxCoeff(&axis);
-  const int middle = begin + (end - begin) / 2;
-  std::nth_element(order->begin() + begin,
-                   order->begin() + middle,
-                   order->begin() + end,
-                   [&](int f, int g) { return centroids[f][axis] < centroids[g][axis]; });
-  const int node = static_cast<int>(nodes_.size());
-  nodes_.emplace_back();
-  const BuildResult left = Build(order, centroids, begin, middle, depth + 1);
-  const BuildResult right = Build(order, centroids, middle, end, depth + 1);
-  SetChild(node, 0, left);
-  SetChild(node, 1, right);
-  result.child = node;
-  result.count = 0;
-  return result;
+  (*tree)[index] = node;
+  return index;
 }
 
-MeshDistanceField::Closest MeshDistanceField::ClosestPoint(const Eigen::Vector3d& query) const {
-  Closest closest;
-  if (faces_.empty()) return closest;
-  const Eigen::Vector3d relative = query - center_;
-  const float qx = static_cast<float>(relative.x());
-  const float qy = static_cast<float>(relative.y());
-  const float qz = static_cast<float>(relative.z());
-  // The float box distances may be off by the rounding of the query and the boxes (relative
-  // 2^-24 of the coordinates) and of the arithmetic: prune only boxes farther than the best
-  // distance plus that margin, so the result equals the exact minimum.
-  const double margin = 2e-6 * (relative.cwiseAbs().maxCoeff() + half_extent_);
-  double best2 = std::numeric_limits<double>::infinity();
-  float bound = std::numeric_limits<float>::infinity();
-  int best_leaf = -1;
+int MeshDistanceField::Collapse(const std::vector<BuildNode>& tree,
+                                int index,
+                                const std::vector<int>& order) {
+  // Open the inner child of largest surface area until there are four children
+  // (or only leaves).
+  int children[kNodeWidth] = {tree[index].children[0], tree[index].children[1]};
+  int num_children = 2;
+  while (num_children < kNodeWidth) {
+    int widest = -1;
+    for (int k = 0; k < num_children; ++k) {
+      if (tree[children[k]].leaf()) continue;
+      if (widest < 0 ||
+          tree[children[k]].area() > tree[children[widest]].area())
+        widest = k;
+    }
+    if (widest < 0) break;
+    const int opened = children[widest];
+    children[widest] = tree[opened].children[0];
+    children[num_children++] = tree[opened].children[1];
+  }
+  const int node = static_cast<int>(nodes_.size());
+  nodes_.emplace_back();
+  for (int slot = 0; slot < kNodeWidth; ++slot) {
+    int32_t child = 0, count = -1;
+    float box_lo[3], box_hi[3];
+    for (int axis = 0; axis < 3; ++axis) {
+      box_lo[axis] = std::numeric_limits<float>::infinity();
+      box_hi[axis] = -std::numeric_limits<float>::infinity();
+    }
+    if (slot < num_children) {
+      const BuildNode& b = tree[children[slot]];
+      if (b.leaf()) {
+        child = MakeGroup(order, b.begin, b.end);
+        count = b.end - b.begin;
+      } else {
+        child = Collapse(tree, children[slot], order);
+        count = 0;
+      }
+      for (int axis = 0; axis < 3; ++axis) {
+        // Rounded outwards; the traversal's margin covers the query's rounding.
+        box_lo[axis] =
+            std::nextafter(static_cast<float>(b.lo[axis] - center_[axis]),
+                           -std::numeric_limits<float>::infinity());
+        box_hi[axis] =
+            std::nextafter(static_cast<float>(b.hi[axis] - center_[axis]),
+                           std::numeric_limits<float>::infinity());
+      }
+    }
+    Node& n = nodes_[node];
+    n.child[slot] = child;
+    n.count[slot] = count;
+    for (int axis = 0; axis < 3; ++axis) {
+      n.lo[axis][slot] = box_lo[axis];
+      n.hi[axis][slot] = box_hi[axis];
+    }
+  }
+  return node;
+}
 
+int MeshDistanceField::MakeGroup(const std::vector<int>& order,
+                                 int begin,
+                                 int end) {
+  CHECK_LE(end - begin, kGroupSize);
+  const int group = static_cast<int>(groups_.size());
+  TriangleGroup& g = groups_.emplace_back();
+  group_sizes_.push_back(end - begin);
+  int accurate_lanes = 0;
+  leaf_triangles_.resize(leaf_triangles_.size() + kGroupSize,
+                         LeafTriangle{Eigen::Vector3d::Zero(),
+                                      Eigen::Vector3d::Zero(),
+                                      Eigen::Vector3d::Zero()});
+  leaf_faces_.resize(leaf_faces_.size() + kGroupSize, -1);
+  for (auto& field : g.value)
+    std::fill(std::begin(field), std::end(field), 0.0f);
+  for (int lane = 0; lane < end - begin; ++lane) {
+    const int f = order[begin + lane];
+    const size_t leaf = static_cast<size_t>(group) * kGroupSize + lane;
+    leaf_faces_[leaf] = f;
+    LeafTriangle& t = leaf_triangles_[leaf];
+    t.a = vertices_[faces_[f][0]];
+    t.b = vertices_[faces_[f][1]];
+    t.c = vertices_[faces_[f][2]];
+    // Corner `a` opposite the longest edge has the largest angle.
+    const Eigen::Vector3d p[3] = {t.a - center_, t.b - center_, t.c - center_};
+    int first = 0;
+    double longest = -1;
+    for (int k = 0; k < 3; ++k) {
+      const double length2 = (p[(k + 2) % 3] - p[(k + 1) % 3]).squaredNorm();
+      if (length2 > longest) {
+        longest = length2;
+        first = k;
+      }
+    }
+    const Eigen::Vector3d a = p[first];
+    const Eigen::Vector3d u = p[(first + 1) % 3] - a;
+    const Eigen::Vector3d v = p[(first + 2) % 3] - a;
+    const Eigen::Vector3d cross = u.cross(v);
+    const double uu = u.squaredNorm(), uv = u.dot(v), vv = v.squaredNorm();
+    // det = uu vv - uv^2, without the cancellation.
+    const double det = cross.squaredNorm();
+    const double cross_norm = std::sqrt(det);
+    // The normal's direction error is ~ 1e-16 / sin(angle at a); below sin =
+    // 1e-6 (nearly collinear corners, where the cross product is mostly
+    // rounding) the triangle may not lie in the computed plane, so the plane
+    // distance would not be a lower bound: such triangles get the bound 0 (a
+    // zero normal) and are always tested exactly.
+    const bool reliable_normal =
+        std::isfinite(cross_norm) && cross_norm > 1e-6 * std::sqrt(uu * vv);
+    const Eigen::Vector3d normal = reliable_normal
+                                       ? Eigen::Vector3d(cross / cross_norm)
+                                       : Eigen::Vector3d::Zero();
+    // Coefficients that do not fit a float become 0, which is always safe: a
+    // zero interior coefficient means "inside" (plane distance, a lower bound),
+    // a zero inverse length means the edge's start point (a point on the
+    // triangle).
+    auto to_float = [](double x) {
+      const float f = static_cast<float>(x);
+      return std::isfinite(f) ? f : 0.0f;
+    };
+    float interior[3] = {0, 0, 0};
+    if (reliable_normal && det >= kNeedleSin2 * uu * vv) {
+      interior[0] = to_float(uu / det);
+      interior[1] = to_float(uv / det);
+      interior[2] = to_float(vv / det);
+      if (interior[0] == 0 || interior[2] == 0)
+        interior[0] = interior[1] = interior[2] = 0;
+    }
+    if (interior[0] != 0 && reliable_normal) accurate_lanes |= 1 << lane;
+    const double ww = (v - u).squaredNorm();
+    using F = TriangleGroup;
+    const float values[F::kNumFields] = {static_cast<float>(a.x()),
+                                         static_cast<float>(a.y()),
+                                         static_cast<float>(a.z()),
+                                         static_cast<float>(u.x()),
+                                         static_cast<float>(u.y()),
+                                         static_cast<float>(u.z()),
+                                         static_cast<float>(v.x()),
+                                         static_cast<float>(v.y()),
+                                         static_cast<float>(v.z()),
+                                         static_cast<float>(normal.x()),
+                                         static_cast<float>(normal.y()),
+                                         static_cast<float>(normal.z()),
+                                         interior[0],
+                                         interior[1],
+                                         interior[2],
+                                         uu > 0 ? to_float(1.0 / uu) : 0.0f,
+                                         vv > 0 ? to_float(1.0 / vv) : 0.0f,
+                                         static_cast<float>(uu - uv),
+                                         ww > 0 ? to_float(1.0 / ww) : 0.0f};
+    for (int field = 0; field < F::kNumFields; ++field)
+      g.value[field][lane] = values[field];
+  }
+  group_accurate_lanes_.push_back(accurate_lanes);
+  return group;
+}
+
+// The search runs on the float distances only: it keeps the smallest accurate
+// one, A, and every triangle whose float distance is within 2 margins of A at
+// the time it is seen (the candidates). Accurate float distances are within one
+// margin of the exact distance, so the exact minimum d* is <= A + margin, and
+// the exact closest triangle (whose float value, accurate or a lower bound, is
+// <= d* + margin <= A + 2 margin) is among the candidates; boxes and triangles
+// farther than A + 2 margin can be skipped. The exact double-precision test
+// then runs on the candidates only, which are the near-ties around the closest
+// point (typically the 1-6 triangles around an edge or vertex).
+struct MeshDistanceField::Search {
+  struct Candidate {
+    float distance2;  // Float approximation.
+    int32_t leaf;
+  };
+  static constexpr int kInlineCandidates = 64;
+
+  Eigen::Vector3d query;
+  float qx, qy, qz;
+  double margin;
+  float best_approximate2 = std::numeric_limits<float>::infinity();
+  // Squared (A + 2 margin).
+  float threshold2 = std::numeric_limits<float>::infinity();
+  int num_candidates = 0;
+  Candidate candidates[kInlineCandidates];
+  std::vector<Candidate>
+      overflow;  // Only for pathological ties (many equal distances).
+
+  void UpdateThreshold() {
+    const double reach =
+        std::sqrt(static_cast<double>(best_approximate2)) + 2 * margin;
+    threshold2 = static_cast<float>(reach * reach * (1 + 1e-6));
+  }
+  void Add(float distance2, int leaf) {
+    if (num_candidates == kInlineCandidates) {
+      // Drop the candidates that the threshold has ruled out since they were
+      // added.
+      int kept = 0;
+      for (int i = 0; i < num_candidates; ++i) {
+        if (candidates[i].distance2 <= threshold2)
+          candidates[kept++] = candidates[i];
+      }
+      num_candidates = kept;
+      if (num_candidates == kInlineCandidates) {
+        overflow.insert(
+            overflow.end(), candidates, candidates + num_candidates);
+        num_candidates = 0;
+      }
+    }
+    candidates[num_candidates++] = {distance2, leaf};
+  }
+};
+
+void MeshDistanceField::VisitGroup(int group, Search* search) const {
+  static_assert(int{TriangleGroup::kNumFields} == int{kNumGroupFields} &&
+                    int{TriangleGroup::kNx} == int{kNx} &&
+                    int{TriangleGroup::kInteriorUU} == int{kIuu} &&
+                    int{TriangleGroup::kInverseWW} == int{kInvWW} &&
+                    kGroupSize == 8,
+                "GroupDistances2 layout");
+  const Float8 distances2 =
+      GroupDistances2(groups_[group].value, search->qx, search->qy, search->qz);
+  const int valid = (1 << group_sizes_[group]) - 1;
+  int lanes = LaneMask(distances2 <= Float8{} + search->threshold2) & valid;
+  if (lanes == 0) return;
+  // Smallest accurate float distance of the group (lanes that are unused or
+  // only lower bounds count as infinitely far).
+  const Int8 used =
+      (Int8{1, 2, 4, 8, 16, 32, 64, 128} & group_accurate_lanes_[group]) != 0;
+  const float nearest = MinLane(
+      used ? distances2 : Float8{} + std::numeric_limits<float>::infinity());
+  if (nearest < search->best_approximate2) {
+    search->best_approximate2 = nearest;
+    search->UpdateThreshold();
+    lanes &= LaneMask(distances2 <= Float8{} + search->threshold2);
+  }
+  for (; lanes != 0; lanes &= lanes - 1) {
+    const int lane = __builtin_ctz(lanes);
+    search->Add(distances2[lane], group * kGroupSize + lane);
+  }
+}
+
+void MeshDistanceField::StartSearch(const Eigen::Vector3d& query,
+                                    Search* search) const {
+  search->query = query;
+  const Eigen::Vector3d relative = query - center_;
+  search->qx = static_cast<float>(relative.x());
+  search->qy = static_cast<float>(relative.y());
+  search->qz = static_cast<float>(relative.z());
+  search->margin =
+      kRelativeMargin * (relative.norm() + std::sqrt(3.0) * half_extent_);
+}
+
+MeshDistanceField::Closest MeshDistanceField::FinishSearch(
+    Search* search_pointer, int* group) const {
+  Search& search = *search_pointer;
+  const Eigen::Vector3d& query = search.query;
+  Closest closest;
+  // Exact tests of the candidates still within the threshold, nearest (float)
+  // first; once the exact distance d is known, candidates with float distance >
+  // d + margin cannot be closer.
+  Search::Candidate* candidates = search.candidates;
+  int num_candidates = search.num_candidates;
+  if (!search.overflow.empty()) {
+    search.overflow.insert(search.overflow.end(),
+                           search.candidates,
+                           search.candidates + search.num_candidates);
+    candidates = search.overflow.data();
+    num_candidates = static_cast<int>(search.overflow.size());
+  }
+  // The candidate with the smallest float distance first: its exact distance d
+  // usually rules out all the others (float distance > d + margin). The rest in
+  // any order: ties are broken by leaf index, so the order does not change the
+  // result.
+  int nearest = 0;
+  for (int i = 1; i < num_candidates; ++i) {
+    if (candidates[i].distance2 < candidates[nearest].distance2) nearest = i;
+  }
+  double best2 = std::numeric_limits<double>::infinity();
+  float exact_threshold2 = search.threshold2;
+  int best_leaf = -1;
+  auto test = [&](const Search::Candidate& c) {
+    if (!(c.distance2 <= exact_threshold2)) return;
+    const LeafTriangle& t = leaf_triangles_[c.leaf];
+    TriangleFeature feature;
+    const Eigen::Vector3d point =
+        ClosestPointOnTriangle(query, t.a, t.b, t.c, &feature);
+    const double distance2 = (point - query).squaredNorm();
+    if (distance2 < best2 || (distance2 == best2 && c.leaf < best_leaf)) {
+      best2 = distance2;
+      best_leaf = c.leaf;
+      closest.point = point;
+      closest.feature = feature;
+      const double reach = std::sqrt(distance2) + search.margin;
+      exact_threshold2 = std::min(
+          exact_threshold2, static_cast<float>(reach * reach * (1 + 1e-6)));
+    }
+  };
+  if (num_candidates > 0) test(candidates[nearest]);
+  for (int i = 0; i < num_candidates; ++i) {
+    if (i != nearest) test(candidates[i]);
+  }
+  CHECK_GE(best_leaf, 0);
+  closest.face = leaf_faces_[best_leaf];
+  closest.distance = std::sqrt(best2);
+  *group = best_leaf / kGroupSize;
+  return closest;
+}
+
+MeshDistanceField::Closest MeshDistanceField::ClosestPointWithHint(
+    const Eigen::Vector3d& query, int* hint) const {
+  if (faces_.empty()) return Closest();
+  Search search;
+  StartSearch(query, &search);
+  if (*hint >= 0) VisitGroup(*hint, &search);
+
+  // Depth first, nearest child first: leaf children are visited right away in
+  // order of their box distance, the nearest inner child is descended into, the
+  // other inner children are pushed (with their box distances, to be skipped if
+  // the bound has shrunk below them by the time they are popped).
   struct Entry {
     int32_t node;
     float distance2;
   };
-  Entry stack[2 * kMaxDepth + 8];
+  Entry stack[(kNodeWidth - 1) * kMaxDepth + 8];
   int top = 0;
-  stack[top++] = {0, 0.0f};
-
-  // Rejection threshold: the best distance plus the float margin.
-  float threshold = std::numeric_limits<float>::infinity();
-  auto visit_leaf = [&](int first, int count) {
-    for (int i = first; i < first + count; ++i) {
-      STAT(g_leaf_triangles++);
-      const LeafBounds& bounds = leaf_bounds_[i];
-      // The distance to the triangle is at least the distance to its plane ...
-      const float plane = bounds.normal[0] * qx + bounds.normal[1] * qy +
-                          bounds.normal[2] * qz - bounds.plane_offset;
-      if (std::abs(plane) > threshold) continue;
-      // ... and at least the distance to its bounding sphere.
-      const float cx = qx - bounds.center[0], cy = qy - bounds.center[1],
-                  cz = qz - bounds.center[2];
-      const float reach = bounds.radius + threshold;
-      if (cx * cx + cy * cy + cz * cz > reach * reach) continue;
-      STAT(g_exact++);
-      const LeafTriangle& t = leaf_triangles_[i];
-      TriangleFeature feature;
-      const Eigen::Vector3d point = ClosestPointOnTriangle(query, t.a, t.b, t.c, &feature);
-      const double distance2 = (point - query).squaredNorm();
-      if (distance2 < best2) {
-        best2 = distance2;
-        best_leaf = i;
-        closest.point = point;
-        closest.feature = feature;
-        const double padded = (std::sqrt(distance2) + margin) * (1 + 1e-6);
-        threshold = static_cast<float>(padded);
-        bound = static_cast<float>(padded * padded);
+  const Float4 qx = Float4{} + search.qx, qy = Float4{} + search.qy,
+               qz = Float4{} + search.qz;
+  const Float4 zero = {};
+  int current = 0;
+  while (true) {
+    const Node& node = nodes_[current];
+    auto load = [](const float* p) {
+      return *reinterpret_cast<const Float4*>(p);
+    };
+    Float4 dx = load(node.lo[0]) - qx, dy = load(node.lo[1]) - qy,
+           dz = load(node.lo[2]) - qz;
+    const Float4 ex = qx - load(node.hi[0]), ey = qy - load(node.hi[1]),
+                 ez = qz - load(node.hi[2]);
+    dx = dx > ex ? dx : ex;
+    dy = dy > ey ? dy : ey;
+    dz = dz > ez ? dz : ez;
+    dx = dx > zero ? dx : zero;
+    dy = dy > zero ? dy : zero;
+    dz = dz > zero ? dz : zero;
+    const Float4 distance2 = dx * dx + dy * dy + dz * dz;
+    const Int4 count = *reinterpret_cast<const Int4*>(node.count);
+    const Int4 open =
+        (distance2 <= Float4{} + search.threshold2) & (count >= Int4{});
+    // The open children sorted by distance (insertion sort of <= 4).
+    int slots[kNodeWidth];
+    int num_open = 0;
+    for (int slot = 0; slot < kNodeWidth; ++slot) {
+      if (!open[slot]) continue;
+      int k = num_open++;
+      while (k > 0 && distance2[slots[k - 1]] > distance2[slot]) {
+        slots[k] = slots[k - 1];
+        --k;
+      }
+      slots[k] = slot;
+    }
+    int next = -1;
+    for (int k = 0; k < num_open; ++k) {
+      const int slot = slots[k];
+      if (count[slot] > 0) {
+        if (node.child[slot] != *hint && distance2[slot] <= search.threshold2) {
+          VisitGroup(node.child[slot], &search);
+        }
+      } else if (next < 0) {
+        next = slot;
       }
     }
+    // Inner children beyond the nearest, farthest pushed first.
+    for (int k = num_open - 1; k >= 0; --k) {
+      const int slot = slots[k];
+      if (slot == next || count[slot] != 0) continue;
+      if (distance2[slot] <= search.threshold2) {
+        stack[top++] = {node.child[slot], distance2[slot]};
+      }
+    }
+    if (next >= 0 && distance2[next] <= search.threshold2) {
+      current = node.child[next];
+      continue;
+    }
+    while (top > 0 && stack[top - 1].distance2 > search.threshold2) --top;
+    if (top == 0) break;
+    current = stack[--top].node;
+  }
+  return FinishSearch(&search, hint);
+}
+
+void MeshDistanceField::ClosestPointsPacket(const Eigen::Vector3d* queries,
+                                            int count,
+                                            int* hint,
+                                            Closest* closest) const {
+  CHECK(count >= 1 && count <= 8);
+  CHECK(!faces_.empty());
+  Search search[8];
+  // Query coordinates and bounds by lane; unused lanes get a negative bound
+  // (never open).
+  alignas(32) float x[8], y[8], z[8], threshold2[8];
+  for (int lane = 0; lane < 8; ++lane) {
+    const int q = std::min(lane, count - 1);
+    if (lane < count) {
+      StartSearch(queries[q], &search[q]);
+      if (*hint >= 0) VisitGroup(*hint, &search[q]);
+    }
+    x[lane] = search[q].qx;
+    y[lane] = search[q].qy;
+    z[lane] = search[q].qz;
+    threshold2[lane] = lane < count ? search[q].threshold2 : -1.0f;
+  }
+  auto load8 = [](const float* p) {
+    return *reinterpret_cast<const Float8*>(p);
   };
+  const Float8 qx = load8(x), qy = load8(y), qz = load8(z);
+  const Float8 zero = {};
 
-  while (top > 0) {
-    const Entry entry = stack[--top];
-    if (entry.distance2 > bound) continue;
-    const Node& node = nodes_[entry.node];
-    STAT(g_nodes++);
-    float distance2[2];
-    for (int c = 0; c < 2; ++c) {
-      const float dx = std::max(std::max(node.lo[0][c] - qx, qx - node.hi[0][c]), 0.0f);
-      const float dy = std::max(std::max(node.lo[1][c] - qy, qy - node.hi[1][c]), 0.0f);
-      const float dz = std::max(std::max(node.lo[2][c] - qz, qz - node.hi[2][c]), 0.0f);
-      distance2[c] = dx * dx + dy * dy + dz * dz;
+  struct alignas(32) Entry {
+    Float8 distance2;
+    int32_t node;
+  };
+  Entry stack[(kNodeWidth - 1) * kMaxDepth + 8];
+  int top = 0;
+  int current = 0;
+  while (true) {
+    const Node& node = nodes_[current];
+    const Float8 bound2 = load8(threshold2);
+    Float8 distance2[kNodeWidth];
+    int lanes[kNodeWidth];
+    float order_key[kNodeWidth];
+    int slots[kNodeWidth];
+    int num_open = 0;
+    for (int slot = 0; slot < kNodeWidth; ++slot) {
+      if (node.count[slot] < 0) continue;
+      Float8 dx = node.lo[0][slot] - qx, dy = node.lo[1][slot] - qy,
+             dz = node.lo[2][slot] - qz;
+      const Float8 ex = qx - node.hi[0][slot], ey = qy - node.hi[1][slot],
+                   ez = qz - node.hi[2][slot];
+      dx = dx > ex ? dx : ex;
+      dy = dy > ey ? dy : ey;
+      dz = dz > ez ? dz : ez;
+      dx = dx > zero ? dx : zero;
+      dy = dy > zero ? dy : zero;
+      dz = dz > zero ? dz : zero;
+      const Float8 d2 = dx * dx + dy * dy + dz * dz;
+      const Int8 open = d2 <= bound2;
+      const int mask = LaneMask(open);
+      if (mask == 0) continue;
+      distance2[slot] = d2;
+      lanes[slot] = mask;
+      // Visiting order: by the nearest open query.
+      const float key =
+          MinLane(open ? d2 : zero + std::numeric_limits<float>::infinity());
+      order_key[slot] = key;
+      int k = num_open++;
+      while (k > 0 && order_key[slots[k - 1]] > key) {
+        slots[k] = slots[k - 1];
+        --k;
+      }
+      slots[k] = slot;
     }
-    const int near = distance2[1] < distance2[0] ? 1 : 0;
-    const int far = 1 - near;
-    if (node.count[near] > 0 && distance2[near] <= bound) {
-      visit_leaf(node.child[near], node.count[near]);
-    }
-    if (distance2[far] <= bound) {
-      if (node.count[far] > 0) {
-        visit_leaf(node.child[far], node.count[far]);
-      } else if (node.count[far] == 0) {
-        stack[top++] = {node.child[far], distance2[far]};
+    int next = -1;
+    for (int k = 0; k < num_open; ++k) {
+      const int slot = slots[k];
+      if (node.count[slot] > 0) {
+        if (node.child[slot] == *hint) continue;
+        for (int mask = lanes[slot]; mask != 0; mask &= mask - 1) {
+          const int lane = __builtin_ctz(mask);
+          if (distance2[slot][lane] <= threshold2[lane]) {
+            VisitGroup(node.child[slot], &search[lane]);
+            threshold2[lane] = search[lane].threshold2;
+          }
+        }
+      } else if (next < 0) {
+        next = slot;
       }
     }
-    if (node.count[near] == 0 && distance2[near] <= bound) {
-      stack[top++] = {node.child[near], distance2[near]};
+    // Inner children beyond the nearest, farthest pushed first.
+    for (int k = num_open - 1; k >= 0; --k) {
+      const int slot = slots[k];
+      if (slot == next || node.count[slot] != 0) continue;
+      stack[top].distance2 = distance2[slot];
+      stack[top].node = node.child[slot];
+      ++top;
     }
+    if (next >= 0) {
+      current = node.child[next];
+      continue;
+    }
+    while (top > 0 &&
+           LaneMask(stack[top - 1].distance2 <= load8(threshold2)) == 0)
+      --top;
+    if (top == 0) break;
+    current = stack[--top].node;
   }
-  if (best_leaf >= 0) {
-    closest.face = leaf_faces_[best_leaf];
-    closest.distance = std::sqrt(best2);
-  }
-  return closest;
+  int group = *hint;
+  for (int q = 0; q < count; ++q) closest[q] = FinishSearch(&search[q], &group);
+  *hint = group;
+}
+
+MeshDistanceField::Closest MeshDistanceField::ClosestPoint(
+    const Eigen::Vector3d& query) const {
+  int hint = -1;
+  return ClosestPointWithHint(query, &hint);
 }
 
 MeshDistanceField::Closest MeshDistanceField::ClosestPointBruteForce(
@@ -369,11 +914,12 @@ MeshDistanceField::Closest MeshDistanceField::ClosestPointBruteForce(
   double best2 = std::numeric_limits<double>::infinity();
   for (int f = 0; f < num_faces(); ++f) {
     TriangleFeature feature;
-    const Eigen::Vector3d point = ClosestPointOnTriangle(query,
-                                                         vertices_[faces_[f][0]],
-                                                         vertices_[faces_[f][1]],
-                                                         vertices_[faces_[f][2]],
-                                                         &feature);
+    const Eigen::Vector3d point =
+        ClosestPointOnTriangle(query,
+                               vertices_[faces_[f][0]],
+                               vertices_[faces_[f][1]],
+                               vertices_[faces_[f][2]],
+                               &feature);
     const double distance2 = (point - query).squaredNorm();
     if (distance2 < best2) {
       best2 = distance2;
@@ -386,7 +932,8 @@ MeshDistanceField::Closest MeshDistanceField::ClosestPointBruteForce(
   return closest;
 }
 
-Eigen::Vector3d MeshDistanceField::PseudoNormal(int face, TriangleFeature feature) const {
+Eigen::Vector3d MeshDistanceField::PseudoNormal(int face,
+                                                TriangleFeature feature) const {
   CHECK_GE(face, 0);
   CHECK_LT(face, num_faces());
   switch (feature) {
@@ -408,34 +955,115 @@ Eigen::Vector3d MeshDistanceField::PseudoNormal(int face, TriangleFeature featur
   return face_normals_[face];
 }
 
-double MeshDistanceField::SignedDistance(const Eigen::Vector3d& query,
-                                         Eigen::Vector3d* gradient) const {
-  CHECK(!faces_.empty()) << "SignedDistance on a mesh without faces";
-  const Closest closest = ClosestPoint(query);
+double MeshDistanceField::SignedDistanceOf(const Eigen::Vector3d& query,
+                                           const Closest& closest,
+                                           Eigen::Vector3d* gradient) const {
   const Eigen::Vector3d normal = PseudoNormal(closest.face, closest.feature);
   const Eigen::Vector3d offset = query - closest.point;
   const double sign = offset.dot(normal) < 0 ? -1.0 : 1.0;
   if (gradient != nullptr) {
     // Below ~1e-12 m the direction of the offset is rounding noise.
-    *gradient = closest.distance > 1e-12 ? Eigen::Vector3d(sign * offset / closest.distance)
-                                         : normal;
+    *gradient = closest.distance > 1e-12
+                    ? Eigen::Vector3d(sign * offset / closest.distance)
+                    : normal;
   }
   return sign * closest.distance;
 }
 
-void MeshDistanceField::SignedDistances(const std::vector<Eigen::Vector3d>& queries,
-                                        std::vector<double>* sdf,
-                                        std::vector<Eigen::Vector3d>* gradients) const {
+double MeshDistanceField::SignedDistance(const Eigen::Vector3d& query,
+                                         Eigen::Vector3d* gradient) const {
+  CHECK(!faces_.empty()) << "SignedDistance on a mesh without faces";
+  return SignedDistanceOf(query, ClosestPoint(query), gradient);
+}
+
+void MeshDistanceField::SignedDistances(
+    const std::vector<Eigen::Vector3d>& queries,
+    std::vector<double>* sdf,
+    std::vector<Eigen::Vector3d>* gradients) const {
   CHECK(sdf != nullptr);
-  sdf->resize(queries.size());
-  if (gradients != nullptr) gradients->resize(queries.size());
-  ParallelFor(0, static_cast<int64_t>(queries.size()), [&](int64_t i) {
-    (*sdf)[i] = SignedDistance(queries[i], gradients != nullptr ? &(*gradients)[i] : nullptr);
+  const int64_t n = static_cast<int64_t>(queries.size());
+  CHECK_LT(n, int64_t{1} << 32);
+  sdf->resize(n);
+  if (gradients != nullptr) gradients->resize(n);
+  if (n == 0) return;
+  CHECK(!faces_.empty()) << "SignedDistances on a mesh without faces";
+  if (n < kMinBatchToSort) {
+    ParallelFor(0, n, [&](int64_t i) {
+      (*sdf)[i] = SignedDistance(
+          queries[i], gradients != nullptr ? &(*gradients)[i] : nullptr);
+    });
+    return;
+  }
+
+  // Morton order on a 1024^3 grid over the queries' bounding box (cubic cells).
+  Eigen::Vector3d lo =
+      Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (const Eigen::Vector3d& q : queries) {
+    if (!q.allFinite()) continue;
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  const double extent = (hi - lo).maxCoeff();
+  const double scale = extent > 0 ? 1023.0 / extent : 0.0;
+  std::vector<uint64_t> keys(n);
+  ParallelFor(0, n, [&](int64_t i) {
+    uint32_t code = 0;
+    for (int axis = 0; axis < 3; ++axis) {
+      // NaN for non-finite coordinates, which go to cell 0.
+      const double cell = (queries[i][axis] - lo[axis]) * scale;
+      const uint32_t c =
+          cell > 0 ? static_cast<uint32_t>(std::min(cell, 1023.0)) : 0;
+      code |= SpreadBits10(c) << axis;
+    }
+    keys[i] = (static_cast<uint64_t>(code) << 32) | static_cast<uint64_t>(i);
+  });
+  RadixSortMortonKeys(&keys);
+
+  // Gathered into Morton order first: the gathering loads are independent (the
+  // memory system overlaps their cache misses), unlike loads inside the query
+  // loop.
+  std::vector<Eigen::Vector3d> sorted(n);
+  ParallelFor(
+      0, n, [&](int64_t j) { sorted[j] = queries[keys[j] & 0xffffffffu]; });
+  std::vector<double> sorted_sdf(n);
+  std::vector<Eigen::Vector3d> sorted_gradients(gradients != nullptr ? n : 0);
+
+  // Chunks are handed out through an atomic counter, so a thread that gets
+  // less CPU (a busy machine) does less of the work. The results do not depend
+  // on the assignment: every chunk starts without a hint.
+  const int64_t num_chunks = (n + kChunkSize - 1) / kChunkSize;
+  const int64_t num_workers =
+      std::max<int64_t>(1, std::min<int64_t>(NumThreads(), num_chunks));
+  std::atomic<int64_t> next_chunk{0};
+  ParallelFor(0, num_workers, [&](int64_t) {
+    for (int64_t chunk = next_chunk++; chunk < num_chunks;
+         chunk = next_chunk++) {
+      int hint = -1;
+      const int64_t end = std::min(n, (chunk + 1) * kChunkSize);
+      for (int64_t j = chunk * kChunkSize; j < end; j += 8) {
+        const int count = static_cast<int>(std::min<int64_t>(8, end - j));
+        Closest closest[8];
+        ClosestPointsPacket(&sorted[j], count, &hint, closest);
+        for (int k = 0; k < count; ++k) {
+          sorted_sdf[j + k] = SignedDistanceOf(
+              sorted[j + k],
+              closest[k],
+              gradients != nullptr ? &sorted_gradients[j + k] : nullptr);
+        }
+      }
+    }
+  });
+  ParallelFor(0, n, [&](int64_t j) {
+    const int64_t i = static_cast<int64_t>(keys[j] & 0xffffffffu);
+    (*sdf)[i] = sorted_sdf[j];
+    if (gradients != nullptr) (*gradients)[i] = sorted_gradients[j];
   });
 }
 
 double MeshDistanceField::WindingNumber(const Eigen::Vector3d& query) const {
-  // Solid angle of each triangle seen from the query (Van Oosterom and Strackee 1983).
+  // Solid angle of each triangle seen from the query (Van Oosterom and Strackee
+  // 1983).
   double solid_angle = 0;
   for (const Eigen::Vector3i& face : faces_) {
     const Eigen::Vector3d a = vertices_[face[0]] - query;
@@ -443,7 +1071,8 @@ double MeshDistanceField::WindingNumber(const Eigen::Vector3d& query) const {
     const Eigen::Vector3d c = vertices_[face[2]] - query;
     const double la = a.norm(), lb = b.norm(), lc = c.norm();
     const double numerator = a.dot(b.cross(c));
-    const double denominator = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
+    const double denominator =
+        la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
     solid_angle += 2.0 * std::atan2(numerator, denominator);
   }
   return solid_angle / (4.0 * kPi);
