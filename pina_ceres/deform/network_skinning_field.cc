@@ -1,0 +1,52 @@
+#include "pina_ceres/deform/network_skinning_field.h"
+
+#include <glog/logging.h>
+
+namespace pina {
+
+NetworkSkinningField::NetworkSkinningField(const SkinningNetwork& network,
+                                           const double* parameters)
+    : network_(network), parameters_(parameters) {
+  CHECK_EQ(network.num_bones(), kNumJoints)
+      << "a SkinningField has one weight per SMPL joint";
+  CHECK(parameters != nullptr);
+}
+
+void NetworkSkinningField::Evaluate(
+    const Eigen::Ref<const Eigen::Matrix3Xd>& points,
+    Eigen::MatrixXd* weights,
+    Eigen::MatrixXd* gradients) const {
+  CHECK(weights != nullptr);
+  if (points.cols() == 0) {
+    weights->resize(kNumJoints, 0);
+    if (gradients != nullptr) gradients->resize(kNumWeightGradientRows, 0);
+    return;
+  }
+  // The network takes dynamic matrices; a copy of 3 x N is negligible next to
+  // the pass itself.
+  const Eigen::MatrixXd x = points;
+  SkinningNetwork::Workspace workspace;
+  if (gradients == nullptr) {
+    network_.Weights(parameters_, x, weights, &workspace);
+    return;
+  }
+  Eigen::MatrixXd jacobians;
+  network_.WeightsAndJacobians(parameters_, x, weights, &jacobians, &workspace);
+  NetworkJacobiansToFieldGradients(jacobians, gradients);
+}
+
+void NetworkJacobiansToFieldGradients(const Eigen::MatrixXd& jacobians,
+                                      Eigen::MatrixXd* gradients) {
+  CHECK_EQ(jacobians.rows(), kNumJoints);
+  CHECK_EQ(jacobians.cols() % 3, 0);
+  const Eigen::Index n = jacobians.cols() / 3;
+  gradients->resize(kNumWeightGradientRows, n);
+  for (Eigen::Index p = 0; p < n; ++p) {
+    // The 24 x 3 block of point p, transposed, is the 3 x 24 matrix whose
+    // column-major memory is the field's gradient column.
+    Eigen::Map<Eigen::Matrix<double, 3, kNumJoints>>(gradients->col(p).data()) =
+        jacobians.middleCols<3>(3 * p).transpose();
+  }
+}
+
+}  // namespace pina

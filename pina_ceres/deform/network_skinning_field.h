@@ -1,0 +1,44 @@
+// NetworkSkinningField: the skinning network (pina_ceres/field) at given
+// weights as a SkinningField, so that the correspondence search, forward
+// skinning and the implicit derivatives of deform/ run on the learned field.
+#ifndef PINA_CERES_DEFORM_NETWORK_SKINNING_FIELD_H_
+#define PINA_CERES_DEFORM_NETWORK_SKINNING_FIELD_H_
+
+#include <Eigen/Core>
+
+#include "pina_ceres/deform/skinning_field.h"
+#include "pina_ceres/field/skinning_network.h"
+
+namespace pina {
+
+class NetworkSkinningField : public SkinningField {
+ public:
+  // Keeps references to `network` (num_bones() must be 24) and to its
+  // `parameters` (network.num_parameters() values); both must outlive the
+  // field and the parameters must not change while it is in use. Cheap to
+  // construct: make one per parameter vector.
+  NetworkSkinningField(const SkinningNetwork& network,
+                       const double* parameters);
+
+  // Thread safe: each call runs the network with its own workspace.
+  void Evaluate(const Eigen::Ref<const Eigen::Matrix3Xd>& points,
+                Eigen::MatrixXd* weights,
+                Eigen::MatrixXd* gradients) const override;
+
+  const SkinningNetwork& network() const { return network_; }
+  const double* parameters() const { return parameters_; }
+
+ private:
+  const SkinningNetwork& network_;
+  const double* parameters_;
+};
+
+// The network's Jacobians (num_bones x 3N, dw/dx_c of point n in columns
+// 3n .. 3n + 2) in SkinningField's gradient layout (72 x N, rows 3i .. 3i + 2
+// of column n: grad w_i at point n).
+void NetworkJacobiansToFieldGradients(const Eigen::MatrixXd& jacobians,
+                                      Eigen::MatrixXd* gradients);
+
+}  // namespace pina
+
+#endif  // PINA_CERES_DEFORM_NETWORK_SKINNING_FIELD_H_
