@@ -19,6 +19,7 @@
 #include "pina_ceres/deform/implicit_gradient.h"
 #include "pina_ceres/deform/network_skinning_field.h"
 #include "pina_ceres/util/error.h"
+#include "pina_ceres/util/parallel.h"
 
 namespace pina {
 namespace {
@@ -336,6 +337,81 @@ bool RunSdfTerm(const DeformedAvatarModel& model,
   return r.allFinite();
 }
 
+// Per-sample rows of both SDF terms for the pose (72) and translation (3)
+// blocks in one batched pass: d r_s = weight (grad f(x_c*)^T dx_c*/d(pose, t) +
+// d f / d(body pose)). The pose-conditioning part needs per-sample pose
+// gradients, so the shape network runs once more with the pose repeated per
+// root.
+bool SdfPoseJacobians(const DeformedAvatarModel& model,
+                      const Eigen::Matrix3Xd& points,
+                      const Eigen::VectorXd* targets,
+                      double weight,
+                      double const* const* parameters,
+                      int begin,
+                      int end,
+                      double* residuals,
+                      double* const* jacobians,
+                      int* num_without_root) {
+  const int count = end - begin;
+  WantedGradients wanted;
+  wanted.block[kPoseBlock] = jacobians[kPoseBlock] != nullptr;
+  wanted.block[kTranslationBlock] = jacobians[kTranslationBlock] != nullptr;
+  DeformedForward forward;
+  RunForward(model, points, parameters, begin, end, wanted, false, &forward);
+  Eigen::Map<Eigen::VectorXd> r(residuals, count);
+  r.setZero();
+  const Roots& roots = forward.roots;
+  for (int m = 0; m < roots.size(); ++m) {
+    const int s = roots.sample[m];
+    const double target = targets != nullptr ? (*targets)[begin + s] : 0.0;
+    r[s] = weight * (forward.values(0, m) - target);
+  }
+  *num_without_root = count - roots.size();
+  if (!wanted.pose() || roots.size() == 0) return r.allFinite();
+
+  Eigen::MatrixXd body_pose_rows;  // 69 x M: d f / d(body pose) per root.
+  if (wanted.block[kPoseBlock] && forward.frame.body_pose.size() > 0) {
+    const Eigen::MatrixXd repeated =
+        forward.frame.body_pose.replicate(1, roots.size());
+    ShapeNetwork::Workspace workspace;
+    Eigen::MatrixXd values;
+    model.shape->Values(parameters[kShapeBlock],
+                        roots.canonical,
+                        repeated,
+                        &values,
+                        &workspace);
+    model.shape->Backward(parameters[kShapeBlock],
+                          workspace,
+                          Eigen::MatrixXd::Ones(1, roots.size()),
+                          Eigen::MatrixXd(),
+                          nullptr,
+                          nullptr,
+                          &body_pose_rows);
+  }
+  ParallelFor(0, roots.size(), [&](int64_t m) {
+    const int s = roots.sample[m];
+    const Eigen::Matrix<double, 1, kNumPoseVariables> row =
+        weight * forward.spatial_gradients.col(m).transpose() *
+        RootPoseJacobian(roots.linearizations[m],
+                         *forward.frame.bone_jacobians);
+    if (jacobians[kPoseBlock] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 1, kNumPoseParameters>> pose_row(
+          jacobians[kPoseBlock] + static_cast<size_t>(s) * kNumPoseParameters);
+      pose_row = row.head<kNumPoseParameters>();
+      if (body_pose_rows.size() > 0) {
+        pose_row.tail<kBodyPoseDim>() +=
+            weight * body_pose_rows.col(m).transpose();
+      }
+    }
+    if (jacobians[kTranslationBlock] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 1, 3>>(jacobians[kTranslationBlock] +
+                                              3 * static_cast<size_t>(s)) =
+          row.tail<3>();
+    }
+  });
+  return r.allFinite();
+}
+
 // Shortest |sum_i w_i R_i grad f| that still has a direction.
 constexpr double kMinNormalLength = 1e-12;
 
@@ -393,6 +469,31 @@ bool OnSurfaceSdfTerm::Run(double const* const* parameters,
   return ok;
 }
 
+bool OnSurfaceSdfTerm::EvaluateJacobians(double const* const* parameters,
+                                         int begin,
+                                         int end,
+                                         double* residuals,
+                                         double* const* jacobians) const {
+  if (jacobians[kShapeBlock] != nullptr ||
+      jacobians[kSkinningBlock] != nullptr) {
+    return ResidualTerm::EvaluateJacobians(
+        parameters, begin, end, residuals, jacobians);
+  }
+  int without_root = 0;
+  const bool ok = SdfPoseJacobians(model_,
+                                   points_,
+                                   nullptr,
+                                   weight_,
+                                   parameters,
+                                   begin,
+                                   end,
+                                   residuals,
+                                   jacobians,
+                                   &without_root);
+  set_num_without_root(without_root);
+  return ok;
+}
+
 OffSurfaceSdfTerm::OffSurfaceSdfTerm(const DeformedAvatarModel& model,
                                      Eigen::Matrix3Xd points,
                                      Eigen::VectorXd body_sdf,
@@ -432,6 +533,31 @@ bool OffSurfaceSdfTerm::Run(double const* const* parameters,
             r, size, residual_weights, weight_function, storage);
       },
       &without_root);
+  set_num_without_root(without_root);
+  return ok;
+}
+
+bool OffSurfaceSdfTerm::EvaluateJacobians(double const* const* parameters,
+                                          int begin,
+                                          int end,
+                                          double* residuals,
+                                          double* const* jacobians) const {
+  if (jacobians[kShapeBlock] != nullptr ||
+      jacobians[kSkinningBlock] != nullptr) {
+    return ResidualTerm::EvaluateJacobians(
+        parameters, begin, end, residuals, jacobians);
+  }
+  int without_root = 0;
+  const bool ok = SdfPoseJacobians(model_,
+                                   points_,
+                                   &body_sdf_,
+                                   weight_,
+                                   parameters,
+                                   begin,
+                                   end,
+                                   residuals,
+                                   jacobians,
+                                   &without_root);
   set_num_without_root(without_root);
   return ok;
 }

@@ -119,6 +119,14 @@ class OnSurfaceSdfTerm : public DeformedTerm<OnSurfaceSdfTerm> {
                    double weight);
 
   int residuals_per_sample() const override { return 1; }
+  // Rows for the pose and translation blocks alone come from one batched pass
+  // (u^T dx_c*/d(pose, t) and the pose-conditioning gradient per sample); rows
+  // for network weights fall back to per-sample VJPs.
+  bool EvaluateJacobians(double const* const* parameters,
+                         int begin,
+                         int end,
+                         double* residuals,
+                         double* const* jacobians) const override;
 
  private:
   friend class FusedResidualTerm<OnSurfaceSdfTerm>;
@@ -144,6 +152,14 @@ class OffSurfaceSdfTerm : public DeformedTerm<OffSurfaceSdfTerm> {
 
   int residuals_per_sample() const override { return 1; }
   const Eigen::VectorXd& body_sdf() const { return body_sdf_; }
+  // Rows for the pose and translation blocks alone come from one batched pass
+  // (u^T dx_c*/d(pose, t) and the pose-conditioning gradient per sample); rows
+  // for network weights fall back to per-sample VJPs.
+  bool EvaluateJacobians(double const* const* parameters,
+                         int begin,
+                         int end,
+                         double* residuals,
+                         double* const* jacobians) const override;
 
  private:
   friend class FusedResidualTerm<OffSurfaceSdfTerm>;

@@ -406,6 +406,36 @@ TEST_F(DeformedSdfTermsTest, BatchedRangesMatchSingleSamples) {
   ExpectBatchedMatchesSingle(normal, blocks);
 }
 
+// The batched pose/translation Jacobian rows (what tracking a pose asks for) equal
+// the generic per-sample rows from unit-weight VJPs, including a sample without a
+// root (all-zero rows).
+TEST_F(DeformedSdfTermsTest, BatchedPoseJacobiansEqualPerSampleRows) {
+  Eigen::Matrix3Xd points(3, 6);
+  points.leftCols(5) = DeformedPoints(5, 23);
+  points.col(5) = Eigen::Vector3d(30.0, 30.0, 30.0);  // No root.
+  const std::vector<double*> blocks = Blocks();
+  const OnSurfaceSdfTerm on(model_, points, 1.7);
+  const OffSurfaceSdfTerm off(model_, points, RandomMatrix(6, 1, 0.1, 24), 0.8);
+  for (const ResidualTerm* term : {static_cast<const ResidualTerm*>(&on),
+                                   static_cast<const ResidualTerm*>(&off)}) {
+    Eigen::VectorXd r_batched(6), r_generic(6);
+    Eigen::MatrixXd pose_batched = Eigen::MatrixXd::Zero(72, 6);  // Column = row.
+    Eigen::MatrixXd pose_generic = pose_batched;
+    Eigen::MatrixXd trans_batched = Eigen::MatrixXd::Zero(3, 6);
+    Eigen::MatrixXd trans_generic = trans_batched;
+    double* batched[] = {nullptr, nullptr, pose_batched.data(), trans_batched.data()};
+    double* generic[] = {nullptr, nullptr, pose_generic.data(), trans_generic.data()};
+    ASSERT_TRUE(term->EvaluateJacobians(blocks.data(), 0, 6, r_batched.data(), batched));
+    ASSERT_TRUE(term->ResidualTerm::EvaluateJacobians(blocks.data(), 0, 6,
+                                                      r_generic.data(), generic));
+    EXPECT_LT((r_batched - r_generic).norm(), 1e-12);
+    EXPECT_GT(pose_generic.norm(), 0.0);
+    EXPECT_LT(RelativeError(pose_batched, pose_generic), 1e-10);
+    EXPECT_LT(RelativeError(trans_batched, trans_generic), 1e-10);
+    EXPECT_EQ(pose_batched.col(5).norm(), 0.0);
+  }
+}
+
 // Through ResidualTermCache (Ceres' batched path) the samples are evaluated
 // concurrently: the results equal sequential single-sample evaluations.
 TEST_F(DeformedSdfTermsTest, ConcurrentCacheEvaluationMatchesSequential) {

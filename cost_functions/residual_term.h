@@ -47,6 +47,19 @@ class ResidualTerm {
                         const double* residual_weights,
                         double* const* gradients) const = 0;
 
+  // Residuals of [begin, end) and each sample's Jacobian rows for the blocks b
+  // with jacobians[b] != null: row k of sample s at
+  // jacobians[b] + ((s - begin) * residuals_per_sample() + k) * size_b
+  // (row-major, zero-initialised by the caller). What Ceres residual blocks need
+  // (ResidualTermCache). The default builds every row from a unit-weight VJP of
+  // one sample (samples in parallel); terms whose rows for some blocks come
+  // cheaper in one batched pass (the pose block of a deformed term) override it.
+  virtual bool EvaluateJacobians(double const* const* parameters,
+                                 int begin,
+                                 int end,
+                                 double* residuals,
+                                 double* const* jacobians) const;
+
   // Computes weights from residuals: (residuals, weights), both of the range's
   // layout.
   using WeightFunction =

@@ -45,6 +45,32 @@ bool EvaluateSampleWithJacobians(const ResidualTerm& term,
   return true;
 }
 
+bool ResidualTerm::EvaluateJacobians(double const* const* parameters,
+                                     int begin,
+                                     int end,
+                                     double* residuals,
+                                     double* const* jacobians) const {
+  const int num_rows = residuals_per_sample();
+  const std::vector<int>& sizes = parameter_block_sizes();
+  const int num_blocks = static_cast<int>(sizes.size());
+  std::atomic<bool> all_ok(true);
+  ParallelFor(begin, end, [&](int64_t sample) {
+    const size_t offset = static_cast<size_t>(sample - begin) * num_rows;
+    std::vector<double*> rows(num_blocks, nullptr);
+    for (int b = 0; b < num_blocks; ++b) {
+      if (jacobians[b] != nullptr) rows[b] = jacobians[b] + offset * sizes[b];
+    }
+    if (!EvaluateSampleWithJacobians(*this,
+                                     parameters,
+                                     static_cast<int>(sample),
+                                     residuals + offset,
+                                     rows.data())) {
+      all_ok = false;
+    }
+  });
+  return all_ok;
+}
+
 int ResidualTermCache::AddTerm(const ResidualTerm* term,
                                const std::vector<double*>& parameters) {
   CHECK(term != nullptr);
@@ -75,46 +101,34 @@ void ResidualTermCache::Evaluate(bool evaluate_jacobians, Entry* entry) const {
   const std::vector<int>& sizes = term.parameter_block_sizes();
   const int num_blocks = static_cast<int>(sizes.size());
   entry->residuals.resize(static_cast<size_t>(num_samples) * num_rows);
-  entry->ok = term.Evaluate(entry->parameters.data(),
-                            0,
-                            num_samples,
-                            entry->residuals.data(),
-                            nullptr,
-                            nullptr);
   entry->has_jacobians = false;
   entry->jacobians.assign(num_blocks, {});
-  if (!entry->ok || !evaluate_jacobians) return;
-
+  if (!evaluate_jacobians) {
+    entry->ok = term.Evaluate(entry->parameters.data(),
+                              0,
+                              num_samples,
+                              entry->residuals.data(),
+                              nullptr,
+                              nullptr);
+    return;
+  }
+  std::vector<double*> jacobians(num_blocks, nullptr);
   for (int b = 0; b < num_blocks; ++b) {
     const bool constant =
         problem_ != nullptr &&
         problem_->HasParameterBlock(entry->parameters[b]) &&
         problem_->IsParameterBlockConstant(entry->parameters[b]);
-    if (!constant) {
-      entry->jacobians[b].assign(
-          static_cast<size_t>(num_samples) * num_rows * sizes[b], 0.0);
-    }
+    if (constant) continue;
+    entry->jacobians[b].assign(
+        static_cast<size_t>(num_samples) * num_rows * sizes[b], 0.0);
+    jacobians[b] = entry->jacobians[b].data();
   }
-  std::atomic<bool> all_ok(true);
-  ParallelFor(0, num_samples, [&](int sample) {
-    std::vector<double*> jacobians(num_blocks, nullptr);
-    for (int b = 0; b < num_blocks; ++b) {
-      if (!entry->jacobians[b].empty()) {
-        jacobians[b] = entry->jacobians[b].data() +
-                       static_cast<size_t>(sample) * num_rows * sizes[b];
-      }
-    }
-    std::vector<double> residuals(num_rows);
-    if (!EvaluateSampleWithJacobians(term,
-                                     entry->parameters.data(),
-                                     sample,
-                                     residuals.data(),
-                                     jacobians.data())) {
-      all_ok = false;
-    }
-  });
-  entry->ok = all_ok;
-  entry->has_jacobians = true;
+  entry->ok = term.EvaluateJacobians(entry->parameters.data(),
+                                     0,
+                                     num_samples,
+                                     entry->residuals.data(),
+                                     jacobians.data());
+  entry->has_jacobians = entry->ok;
 }
 
 const double* ResidualTermCache::residuals(int term, int sample) const {
