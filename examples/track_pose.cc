@@ -1,0 +1,254 @@
+// track_pose: tracks the body pose of one depth frame with a learned avatar
+// held fixed. It shows how to embed PINA's residuals in a ceres::Problem of
+// one's own: the avatar's networks are parameter blocks held constant, the
+// frame's pose and translation are the variables, and every observed depth
+// point adds one on-surface residual SDF(x) (PINA eq. 9). Any other residual a
+// pipeline has (priors, keypoints, other sensors) can join the same problem.
+//
+//   track_pose --avatar=A.avatar --depth=frame.png --intrinsics=camera.json \
+//       --init_poses=poses.npz [--frame=0] [--mask=mask.png] \
+//       --output=tracked.npz
+//
+// The poses (.npz: poses (N, 72), trans (N, 3)) are in world coordinates;
+// --cam_from_world gives the camera (default: the camera pina_synth renders
+// with, so this runs on pina_synth's sequences as they are).
+#include <ceres/ceres.h>
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cost_functions/deformed_sdf_terms.h"
+#include "cost_functions/residual_term_cost_function.h"
+#include "pina_ceres/body/motion.h"
+#include "pina_ceres/data/rgbd_frame.h"
+#include "pina_ceres/data/sequence.h"
+#include "pina_ceres/data/sequence_flags.h"
+#include "pina_ceres/fit/avatar.h"
+#include "pina_ceres/fit/pretrain.h"
+#include "pina_ceres/synth/synthetic_sequence.h"
+#include "pina_ceres/util/error.h"
+#include "pina_ceres/util/parallel.h"
+#include "pina_ceres/util/tool_main.h"
+
+DEFINE_string(avatar, "", "The avatar (.avatar, e.g. from pina_pretrain).");
+DEFINE_string(depth, "", "16-bit depth PNG of the frame.");
+DEFINE_string(mask, "", "Optional person mask PNG (nonzero = person).");
+DEFINE_int32(frame, 0, "Row of --init_poses to start from.");
+DEFINE_string(output, "", "Where to write the tracked pose (.npz, one row).");
+DEFINE_string(cam_from_world, "",
+              "12 comma-separated values, the camera-from-world transform "
+              "[R | t] row by row (\"1,0,0,0,0,1,0,0,0,0,1,0\" when the poses "
+              "are in camera coordinates); empty: pina_synth's camera at "
+              "--camera_distance.");
+DEFINE_double(camera_distance, 2.5, "pina_synth's --camera_distance (m).");
+DEFINE_string(fixed_joints, "7,8,10,11,12,13,14,15,20,21,22,23",
+              "Joints (SMPL indices) held at their initial rotation. Default: "
+              "ankles, feet, neck, collars, head, wrists and hands, which a "
+              "depth frame barely constrains (a few dozen pixels each; a "
+              "collar trades off against its shoulder).");
+DEFINE_int32(max_points, 2000, "Depth points used at most (evenly spread).");
+DEFINE_double(loss_scale, 0.01,
+              "SoftLOne loss scale (m): PINA's L1 beyond it, quadratic below.");
+DEFINE_int32(max_iterations, 50, "Levenberg-Marquardt iterations at most.");
+// Shared with the sequence tools (defined in pina_ceres/data).
+DECLARE_string(intrinsics);
+DECLARE_string(init_poses);
+DECLARE_double(depth_scale);
+
+namespace pina {
+namespace {
+
+std::vector<double> ParseNumbers(const std::string& flag,
+                                 const std::string& text) {
+  std::vector<double> values;
+  std::stringstream stream(text);
+  for (std::string item; std::getline(stream, item, ',');) {
+    char* end = nullptr;
+    values.push_back(std::strtod(item.c_str(), &end));
+    PINA_INPUT_CHECK(!item.empty() && *end == '\0', "--", flag, ": '", item,
+                     "' is not a number");
+  }
+  return values;
+}
+
+Eigen::Isometry3d CamFromWorld() {
+  if (FLAGS_cam_from_world.empty()) {
+    SyntheticSequenceOptions synthetic;
+    synthetic.camera_distance = FLAGS_camera_distance;
+    return SyntheticCamFromWorld(synthetic);
+  }
+  const std::vector<double> values =
+      ParseNumbers("cam_from_world", FLAGS_cam_from_world);
+  PINA_INPUT_CHECK(values.size() == 12, "--cam_from_world: expected 12 values, got ",
+                   values.size());
+  Eigen::Isometry3d cam_from_world = Eigen::Isometry3d::Identity();
+  cam_from_world.matrix().topRows<3>() =
+      Eigen::Map<const Eigen::Matrix<double, 3, 4, Eigen::RowMajor>>(
+          values.data());
+  return cam_from_world;
+}
+
+int Run() {
+  PINA_INPUT_CHECK(!FLAGS_avatar.empty() && !FLAGS_depth.empty() &&
+                       !FLAGS_intrinsics.empty() && !FLAGS_init_poses.empty() &&
+                       !FLAGS_output.empty(),
+                   "--avatar, --depth, --intrinsics, --init_poses and --output "
+                   "are required");
+  PINA_INPUT_CHECK(FLAGS_max_points > 0, "--max_points must be positive");
+  // The variables: the pose of the frame, from its initial estimate.
+  const PoseSequence initial = ReadPoseSequence(FLAGS_init_poses);
+  PINA_INPUT_CHECK(FLAGS_frame >= 0 && FLAGS_frame < initial.num_frames(),
+                   FLAGS_init_poses, ": --frame=", FLAGS_frame,
+                   " but the file has ", initial.num_frames(), " poses");
+  PoseVector pose = initial.poses[FLAGS_frame];
+  Eigen::Vector3d translation = initial.translations[FLAGS_frame];
+  std::vector<int> fixed_pose_values;  // Indices into the 72 pose values.
+  for (double joint : ParseNumbers("fixed_joints", FLAGS_fixed_joints)) {
+    PINA_INPUT_CHECK(joint == std::floor(joint) && joint >= 0 &&
+                         joint < kNumJoints,
+                     "--fixed_joints: ", joint, " is not a joint index 0..23");
+    for (int k = 0; k < 3; ++k) fixed_pose_values.push_back(3 * joint + k);
+  }
+
+  // The avatar: networks, weights, and the body it was learned on.
+  const Avatar avatar = ReadAvatar(FLAGS_avatar);
+  const BodyModel body = LoadBodyModelOrDefault(avatar.body_model);
+  const BodyPoser poser(body, avatar.betas);
+  const CanonicalSkeleton skeleton(poser, avatar.canonical_pose);
+  const ShapeNetwork shape(avatar.shape_options);
+  const SkinningNetwork skinning(avatar.skinning_options);
+  // Ceres parameter blocks must be mutable, even those held constant.
+  std::vector<double> shape_weights = avatar.shape_parameters;
+  std::vector<double> skinning_weights = avatar.skinning_parameters;
+
+  // The frame: depth back-projected (camera frame), thinned, moved to world.
+  const CameraIntrinsics camera = ReadIntrinsicsJson(FLAGS_intrinsics);
+  DepthConversion conversion;
+  conversion.depth_scale = FLAGS_depth_scale;
+  const BackProjectedDepth depth =
+      LoadRgbdPoints(FLAGS_depth, FLAGS_mask, camera, conversion);
+  const Eigen::Isometry3d world_from_cam = CamFromWorld().inverse();
+  const int num_points = static_cast<int>(depth.points.size());
+  const int stride = (num_points + FLAGS_max_points - 1) / FLAGS_max_points;
+  Eigen::Matrix3Xd points(3, (num_points + stride - 1) / stride);
+  for (int i = 0; i < points.cols(); ++i) {
+    points.col(i) = world_from_cam * depth.points[i * stride];
+  }
+
+  // PINA's on-surface term: one sample per depth point. The correspondence
+  // search drops Broyden iterates that leave the canonical body's box; it gets
+  // 10 cm of margin (scaling the box by 1.2 would leave 3 cm in the body's
+  // thin direction, where iterates wander on their way to a root).
+  DeformedAvatarModel model;
+  model.shape = &shape;
+  model.skinning = &skinning;
+  model.skeleton = &skeleton;
+  Eigen::Vector3d box_min, box_max;
+  CanonicalBodyMesh(body, avatar.betas, avatar.canonical_pose)
+      .BoundingBox(&box_min, &box_max);
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(0.1);
+  model.search.canonical_box =
+      Eigen::AlignedBox3d(box_min - margin, box_max + margin);
+  const OnSurfaceSdfTerm on_surface(model, points, /*weight=*/1.0);
+
+  // The embedding. A ResidualTermCache evaluates all samples of the term in
+  // one batched call whenever Ceres moves to a new point (it is a Ceres
+  // EvaluationCallback); each residual block then only copies its sample's
+  // residual and Jacobian rows. It must outlive the problem.
+  ResidualTermCache cache;
+  ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &cache;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  // The term's blocks, in its order: shape, skinning, pose, translation.
+  const std::vector<double*> blocks = {shape_weights.data(),
+                                       skinning_weights.data(), pose.data(),
+                                       translation.data()};
+  const int term = cache.AddTerm(&on_surface, blocks);
+  ceres::SoftLOneLoss loss(FLAGS_loss_scale);  // PINA's L1, smoothed.
+  for (int s = 0; s < on_surface.num_samples(); ++s) {
+    problem.AddResidualBlock(
+        new ResidualTermCostFunction(&on_surface, s, &cache, term), &loss,
+        blocks);
+  }
+  // The avatar is known: its networks stay fixed, and so do the joints the
+  // frame cannot tell; the rest of the pose and the translation move.
+  problem.SetParameterBlockConstant(shape_weights.data());
+  problem.SetParameterBlockConstant(skinning_weights.data());
+  if (!fixed_pose_values.empty()) {
+    problem.SetManifold(pose.data(), new ceres::SubsetManifold(
+                                         kNumPoseParameters, fixed_pose_values));
+  }
+  cache.SetProblem(&problem);  // No Jacobians for the constant blocks.
+
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;  // At most 75 variables.
+  // The default first step (radius 1e4) is nearly a Gauss-Newton step, which
+  // throws weakly observed joints far out of the avatar's range; a small
+  // initial radius lets Levenberg-Marquardt widen it as the model proves good.
+  options.initial_trust_region_radius = 0.1;
+  if (getenv("DBG_MTR")) options.max_trust_region_radius = atof(getenv("DBG_MTR"));
+  if (getenv("DBG_TR")) options.initial_trust_region_radius = atof(getenv("DBG_TR"));
+  if (getenv("DBG_NOJS")) options.jacobi_scaling = false;
+  options.max_num_iterations = FLAGS_max_iterations;
+  options.num_threads = NumThreads();
+  options.minimizer_progress_to_stdout = VLOG_IS_ON(1);  // --v=1.
+  ceres::Solver::Summary summary;
+  if (getenv("DBG_C2F")) {
+    // Stage 1: the root (global orientation) and translation only.
+    std::vector<int> body_values;
+    for (int k = 3; k < kNumPoseParameters; ++k) body_values.push_back(k);
+    problem.SetManifold(pose.data(), new ceres::SubsetManifold(kNumPoseParameters, body_values));
+    ceres::Solve(options, &problem, &summary);
+    LOG(INFO) << "stage 1: " << summary.BriefReport();
+    if (getenv("DBG_C2F")[0] == '2') {
+      std::vector<int> v = fixed_pose_values;
+      for (int j : {4, 5, 7, 8, 18, 19, 20, 21}) for (int k = 0; k < 3; ++k) v.push_back(3 * j + k);
+      std::sort(v.begin(), v.end()); v.erase(std::unique(v.begin(), v.end()), v.end());
+      problem.SetManifold(pose.data(), new ceres::SubsetManifold(kNumPoseParameters, v));
+      ceres::Solve(options, &problem, &summary);
+      LOG(INFO) << "stage 2: " << summary.BriefReport();
+    }
+    problem.SetManifold(pose.data(), fixed_pose_values.empty() ? nullptr : new ceres::SubsetManifold(kNumPoseParameters, fixed_pose_values));
+  }
+  ceres::Solve(options, &problem, &summary);
+  LOG(INFO) << summary.BriefReport();
+  PINA_INPUT_CHECK(summary.IsSolutionUsable(), "tracking failed: ",
+                   summary.message);
+
+  // The term can be evaluated outside Ceres too: all samples at the solution.
+  Eigen::VectorXd sdf(on_surface.num_samples());
+  on_surface.Evaluate(blocks.data(), 0, on_surface.num_samples(), sdf.data(),
+                      nullptr, nullptr);
+  LOG(INFO) << points.cols() << " of " << num_points << " depth points, "
+            << on_surface.num_without_root()
+            << " without a correspondence; RMS distance to the surface "
+            << 1000 * std::sqrt(sdf.squaredNorm() / sdf.size()) << " mm";
+
+  PoseSequence tracked;
+  tracked.poses = {pose};
+  tracked.translations = {translation};
+  tracked.betas = avatar.betas;
+  WritePoseSequence(FLAGS_output, tracked);
+  LOG(INFO) << "wrote " << FLAGS_output;
+  return 0;
+}
+
+}  // namespace
+}  // namespace pina
+
+int main(int argc, char** argv) {
+  return pina::RunTool(
+      argc, argv,
+      "Tracks the pose of one depth frame with a fixed avatar.\n"
+      "  track_pose --avatar=A.avatar --depth=frame.png "
+      "--intrinsics=camera.json --init_poses=poses.npz --output=tracked.npz",
+      pina::Run);
+}
