@@ -4,10 +4,12 @@
 //   pina_pretrain --output_dir=OUT [--body_model=smpl.npz] [--time_limit=60]
 //
 // writes OUT/pretrained.avatar, OUT/canonical.ply (the avatar's zero level
-// set), OUT/canonical_body.ply (the proxy body), OUT/losses.csv and
-// OUT/pina_pretrain.log.
+// set), OUT/canonical_body.ply (the proxy body), OUT/losses.csv (stage
+// pretrain_skinning / pretrain_shape, iteration, seconds, loss, gradient norm)
+// and OUT/pina_pretrain.log.
 #include <gflags/gflags.h>
 #include <glog/logging.h>
+#include <malloc.h>
 
 #include <cstdio>
 #include <fstream>
@@ -28,8 +30,15 @@ DEFINE_string(output_dir,
 DEFINE_string(betas,
               "",
               "Comma-separated shape coefficients (empty = mean shape).");
+// Network and sample defaults by measurement (BENCHMARKS.md "Stage-1
+// pretraining", bench/pretrain_bench.cc; 2-core Xeon, 60 s): the shape network
+// 96 x 4 reached 1.3 mm near-surface SDF RMS where 128 x 4 reached 1.8 mm and
+// 64 x 4 1.8 mm in the same time (256 x 4 gets too few iterations), and 4000 +
+// 1000 SDF samples beat 8000 + 2000 (1.45 vs 1.85 mm: twice the iterations)
+// and 2000 + 500 (1.6 mm, overfitting). The skinning network 64 x 3 reached a
+// skinning L1 of 0.014, 128 x 4 0.022.
 DEFINE_string(shape_widths,
-              "256,256,256,256",
+              "96,96,96,96",
               "Hidden widths of the shape network.");
 DEFINE_int32(shape_skip_layer,
              2,
@@ -38,14 +47,27 @@ DEFINE_int32(num_frequencies,
              6,
              "Positional-encoding frequencies of the shape network.");
 DEFINE_string(skinning_widths,
-              "128,128,128,128",
+              "64,64,64",
               "Hidden widths of the skinning network.");
-DEFINE_double(time_limit, 60.0, "Seconds of L-BFGS.");
-DEFINE_int32(max_iterations, 5000, "L-BFGS iterations at most.");
-DEFINE_int32(num_near_surface_points, 8000, "Near-surface SDF samples.");
+DEFINE_double(time_limit,
+              60.0,
+              "Seconds of pretraining (sampling and both solves; the final "
+              "evaluation and the mesh extraction come on top).");
+DEFINE_int32(max_iterations, 5000, "Iterations per network at most.");
+DEFINE_int32(num_near_surface_points, 4000, "Near-surface SDF samples.");
 DEFINE_int32(num_uniform_points,
-             2000,
+             1000,
              "Uniform SDF samples in the padded body box.");
+DEFINE_string(solver,
+              "lbfgs",
+              "Ceres line-search minimiser of both networks: lbfgs (L-BFGS, "
+              "Wolfe line search), lbfgs_scaled (the same with the s'y/y'y "
+              "initial Hessian scaling), lbfgs_armijo (Armijo line search) or "
+              "ncg (nonlinear conjugate gradients, Polak-Ribiere).");
+DEFINE_bool(concurrent_solves,
+            true,
+            "Train the two networks at the same time, one thread each (with "
+            "at least 2 threads); otherwise one after the other.");
 DEFINE_int32(mesh_resolution,
              128,
              "Grid samples along the longest side for canonical.ply.");
@@ -89,6 +111,28 @@ std::vector<int> ParseWidths(const std::string& flag, const std::string& text) {
   }
   PINA_INPUT_CHECK(!widths.empty(), "--", flag, " is empty");
   return widths;
+}
+
+PretrainSolverOptions ParseSolver(const std::string& name) {
+  PretrainSolverOptions solver;
+  if (name == "lbfgs") {
+    solver.line_search_direction = ceres::LBFGS;
+  } else if (name == "lbfgs_scaled") {
+    solver.line_search_direction = ceres::LBFGS;
+    solver.use_approximate_eigenvalue_bfgs_scaling = true;
+  } else if (name == "lbfgs_armijo") {
+    solver.line_search_direction = ceres::LBFGS;
+    solver.line_search_type = ceres::ARMIJO;
+  } else if (name == "ncg") {
+    solver.line_search_direction = ceres::NONLINEAR_CONJUGATE_GRADIENT;
+    solver.nonlinear_conjugate_gradient_type = ceres::POLAK_RIBIERE;
+  } else {
+    PINA_INPUT_CHECK(false,
+                     "--solver: '",
+                     name,
+                     "' is none of lbfgs, lbfgs_scaled, lbfgs_armijo, ncg");
+  }
+  return solver;
 }
 
 int Run() {
@@ -136,6 +180,8 @@ int Run() {
   options.num_near_surface_points = FLAGS_num_near_surface_points;
   options.num_uniform_points = FLAGS_num_uniform_points;
   options.seed = FLAGS_seed;
+  options.skinning_solver = options.shape_solver = ParseSolver(FLAGS_solver);
+  options.concurrent_solves = FLAGS_concurrent_solves;
 
   CreateDirectories(output_dir);
   LogToFile(JoinPath(output_dir, "pina_pretrain.log"));
@@ -176,7 +222,7 @@ int Run() {
         std::ofstream csv(temp);
         csv << "stage,iteration,seconds,loss,gradient_norm\n";
         for (const PretrainIteration& row : result.iterations) {
-          csv << "pretrain," << row.iteration << ',' << row.seconds << ','
+          csv << "pretrain_" << row.problem << ',' << row.iteration << ',' << row.seconds << ','
               << row.cost << ',' << row.gradient_norm << '\n';
         }
         PINA_INPUT_CHECK(csv.good(), temp, ": cannot write");
@@ -190,6 +236,13 @@ int Run() {
 }  // namespace pina
 
 int main(int argc, char** argv) {
+  // Keep freed blocks in the heap: every loss evaluation allocates its network
+  // workspaces (megabytes) afresh, and glibc's default returns them to the
+  // kernel, so that each evaluation page-faults them back in. Measured
+  // (bench/pretrain_bench.cc, skinning network 64 x 3, 300 iterations, one
+  // thread): 8.2 s -> 4.9 s, with identical results.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   return pina::RunTool(
       argc,
       argv,

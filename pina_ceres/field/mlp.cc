@@ -34,7 +34,11 @@ void RunChunks(int num_chunks, const Body& body) {
 // sigmoids = softplus'(z) = sigmoid(beta z). z is out x n, dz out x d n
 // (point-major). Vectorised Eigen exp/log; even so this is ~15% of the time of
 // a values + parameter-gradient pass of the 8 x 256 shape network (perf), the
-// 256 x N blocks being larger than the caches.
+// 256 x N blocks being larger than the caches. Skipping exp/log where
+// beta |z| > 36 (softplus = max(z, 0) to rounding) does not pay: measured in
+// stage-1 pretraining (64 x 3 skinning network), only 45% of the elements
+// and 2-4% of the 8-element blocks are that far from the kink, and the
+// per-block test made the pass slower.
 void ApplySoftplus(
     double beta, int n, int d, Eigen::MatrixXd* z, Eigen::MatrixXd* sigmoids) {
   auto values = z->leftCols(n).array();

@@ -1,3 +1,6 @@
+// GCC 12 reports false -Wmaybe-uninitialized in Eigen's AVX-512 kernels.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
 #include "pina_ceres/fit/pretrain.h"
 
 #include <ceres/gradient_problem.h>
@@ -5,10 +8,15 @@
 #include <ceres/iteration_callback.h>
 #include <glog/logging.h>
 
+#include <Eigen/Core>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <exception>
 #include <memory>
+#include <mutex>
 #include <random>
+#include <thread>
 
 #include "cost_functions/canonical_terms.h"
 #include "pina_ceres/fit/term_objective.h"
@@ -146,6 +154,87 @@ class ProgressCallback : public ceres::IterationCallback {
 
 }  // namespace
 
+SkinningKlTerm::SkinningKlTerm(const SkinningNetwork* network,
+                               Eigen::Matrix3Xd points,
+                               Eigen::MatrixXd target_weights,
+                               double weight)
+    : network_(network),
+      points_(std::move(points)),
+      target_(std::move(target_weights)),
+      weight_(weight),
+      sizes_{network->num_parameters()} {
+  CHECK_EQ(target_.cols(), points_.cols());
+  CHECK_EQ(target_.rows(), network->num_bones());
+  entropy_.resize(target_.cols());
+  for (int s = 0; s < target_.cols(); ++s) {
+    double h = 0.0;
+    for (int b = 0; b < target_.rows(); ++b) {
+      const double t = target_(b, s);
+      if (t > 0) h -= t * std::log(t);
+    }
+    entropy_[s] = h;
+  }
+}
+
+bool SkinningKlTerm::Run(double const* const* parameters,
+                         int begin,
+                         int end,
+                         double* residuals,
+                         const double* residual_weights,
+                         const WeightFunction* weight_function,
+                         double* const* gradients) const {
+  const int count = end - begin;
+  const double scale = network_->options().logit_scale;
+  const Eigen::MatrixXd points = points_.middleCols(begin, count);
+  const auto target = target_.middleCols(begin, count);
+  // The network's MLP directly, for a log-softmax that stays finite where a
+  // weight underflows.
+  Mlp::Workspace workspace;
+  const bool backward =
+      residual_weights != nullptr || weight_function != nullptr;
+  Eigen::MatrixXd logits;
+  network_->mlp().Forward(
+      parameters[0], points, &logits, backward ? &workspace : nullptr);
+  // log w = scale l - logsumexp(scale l), per column.
+  Eigen::MatrixXd log_weights = scale * logits;
+  for (int s = 0; s < count; ++s) {
+    auto column = log_weights.col(s);
+    const double top = column.maxCoeff();
+    column.array() -= top + std::log((column.array() - top).exp().sum());
+  }
+  Eigen::Map<Eigen::VectorXd> r(residuals, count);
+  for (int s = 0; s < count; ++s) {
+    // KL = -H(t) - sum_b t_b log w_b >= 0 (clamped against rounding).
+    const double kl = std::max(
+        0.0, -entropy_[begin + s] - target.col(s).dot(log_weights.col(s)));
+    r[s] = weight_ * std::sqrt(2.0 * kl);
+  }
+  std::vector<double> storage;
+  residual_weights = ResolveWeights(
+      residuals, count, residual_weights, weight_function, &storage);
+  if (residual_weights == nullptr || gradients[0] == nullptr)
+    return r.allFinite();
+  // d r_s / d(scaled logits) = weight^2 (w - t) / r_s. Where r_s = 0 the
+  // training weight q_s = rho' r_s is 0 as well and q_s / r_s is rho' (1
+  // without a loss function); a Jacobian row there (Problem path, q_s = 1)
+  // is the subgradient 0 of |.| at its kink, taken as 0.
+  Eigen::MatrixXd logit_gradient(log_weights.rows(), count);
+  for (int s = 0; s < count; ++s) {
+    double factor = 0.0;
+    if (r[s] > 0) {
+      factor = residual_weights[s] / r[s];
+    } else if (weight_function != nullptr) {
+      factor = 1.0;
+    }
+    logit_gradient.col(s) =
+        (factor * weight_ * weight_ * scale) *
+        (log_weights.col(s).array().exp().matrix() - target.col(s));
+  }
+  network_->mlp().Backward(
+      parameters[0], workspace, logit_gradient, gradients[0], nullptr);
+  return r.allFinite();
+}
+
 TriangleMesh CanonicalBodyMesh(const BodyModel& body,
                                const Eigen::VectorXd& betas,
                                const PoseVector& canonical_pose) {
@@ -249,6 +338,8 @@ PretrainResult PretrainAvatar(
     const Avatar& initial,
     const PretrainOptions& options,
     const std::function<void(const PretrainIteration&)>& progress) {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point start = Clock::now();
   PretrainResult result;
   result.avatar = initial;
   Avatar& avatar = result.avatar;
@@ -305,57 +396,150 @@ PretrainResult PretrainAvatar(
       options.sdf_weight);
   const EikonalTerm eikonal_term(
       &shape, ToMatrix(eikonal_points), body_pose, options.eikonal_weight);
-  const SkinningWeightTerm skinning_term(
-      &skinning,
-      ToMatrix(skinning_surface.points),
-      SampleWeights(canonical, skinning_surface),
-      options.skinning_weight);
-  const SkinningWeightTerm bone_term(
-      &skinning, bone_points, bone_weights, options.bone_weight);
+  const Eigen::MatrixXd skinning_targets =
+      SampleWeights(canonical, skinning_surface);
+  std::unique_ptr<ResidualTerm> skinning_term, bone_term;
+  if (options.skinning_loss == PretrainSkinningLoss::kKlDivergence) {
+    skinning_term = std::make_unique<SkinningKlTerm>(
+        &skinning,
+        ToMatrix(skinning_surface.points),
+        skinning_targets,
+        options.skinning_weight);
+    bone_term = std::make_unique<SkinningKlTerm>(
+        &skinning, bone_points, bone_weights, options.bone_weight);
+  } else {
+    skinning_term = std::make_unique<SkinningWeightTerm>(
+        &skinning,
+        ToMatrix(skinning_surface.points),
+        skinning_targets,
+        options.skinning_weight);
+    bone_term = std::make_unique<SkinningWeightTerm>(
+        &skinning, bone_points, bone_weights, options.bone_weight);
+  }
 
   result.initial_errors = EvaluatePretraining(body,
                                               avatar,
                                               options.num_evaluation_points,
                                               options.near_surface_sigma,
                                               options.seed + 100);
-  // Skinning first, then shape; each one block of one network's weights.
-  const auto solve = [&](const std::string& name,
-                         TermObjective* objective,
-                         double time_limit,
-                         std::vector<double>* weights) {
-    const ceres::GradientProblem problem(objective);  // Owns the objective.
-    ProgressCallback callback(name, &result.iterations, progress);
-    ceres::GradientProblemSolver::Options solver_options;
-    solver_options.line_search_direction_type = ceres::LBFGS;
-    solver_options.max_num_iterations = options.max_iterations;
-    solver_options.max_solver_time_in_seconds = time_limit;
-    // Stop on the iteration or time budget, not on small relative decrease.
-    solver_options.function_tolerance = 1e-15;
-    solver_options.gradient_tolerance = 1e-15;
-    solver_options.parameter_tolerance = 1e-15;
-    solver_options.logging_type = ceres::SILENT;
-    solver_options.callbacks.push_back(&callback);
-    ceres::GradientProblemSolver::Summary summary;
-    ceres::Solve(solver_options, problem, weights->data(), &summary);
-    if (!result.solver_report.empty()) result.solver_report += "; ";
-    result.solver_report += name + ": " + summary.BriefReport();
+  // One ceres::GradientProblemSolver per network, each over one block: its
+  // weights. Both problems' iterations are collected per problem and
+  // concatenated (skinning, then shape) at the end.
+  struct Solve {
+    std::string name;
+    std::unique_ptr<TermObjective> objective;
+    const PretrainSolverOptions* solver;
+    std::vector<double>* weights;
+    double time_limit = 0.0;
+    std::vector<PretrainIteration> iterations;
+    PretrainSolveStats stats;
+    std::string report;
+    std::exception_ptr error;
   };
-  auto* skinning_objective = new TermObjective({skinning.num_parameters()});
-  skinning_objective->AddTerm("skinning", &skinning_term, {0});
-  skinning_objective->AddTerm("bones", &bone_term, {0});
-  solve("skinning",
-        skinning_objective,
-        options.skinning_time_fraction * options.time_limit_seconds,
-        &avatar.skinning_parameters);
-  auto* shape_objective = new TermObjective({shape.num_parameters()});
-  shape_objective->AddTerm("sdf", &sdf_term, {0});
-  shape_objective->AddTerm("eikonal", &eikonal_term, {0});
-  const double elapsed =
-      result.iterations.empty() ? 0.0 : result.iterations.back().seconds;
-  solve("shape",
-        shape_objective,
-        std::max(1.0, options.time_limit_seconds - elapsed),
-        &avatar.shape_parameters);
+  std::mutex progress_mutex;
+  const auto run = [&](Solve* solve) {
+    try {
+      const ceres::GradientProblem problem(solve->objective.release());
+      ProgressCallback callback(
+          solve->name,
+          &solve->iterations,
+          [&](const PretrainIteration& row) {
+            if (!progress) return;
+            std::lock_guard<std::mutex> lock(progress_mutex);
+            progress(row);
+          });
+      ceres::GradientProblemSolver::Options solver_options;
+      const PretrainSolverOptions& solver = *solve->solver;
+      solver_options.line_search_direction_type = solver.line_search_direction;
+      solver_options.line_search_type = solver.line_search_type;
+      solver_options.nonlinear_conjugate_gradient_type =
+          solver.nonlinear_conjugate_gradient_type;
+      solver_options.max_lbfgs_rank = solver.max_lbfgs_rank;
+      solver_options.use_approximate_eigenvalue_bfgs_scaling =
+          solver.use_approximate_eigenvalue_bfgs_scaling;
+      solver_options.max_num_iterations = options.max_iterations;
+      solver_options.max_solver_time_in_seconds =
+          std::max(0.1, solve->time_limit);
+      // Stop on the iteration or time budget, not on small relative decrease.
+      solver_options.function_tolerance = 1e-15;
+      solver_options.gradient_tolerance = 1e-15;
+      solver_options.parameter_tolerance = 1e-15;
+      solver_options.logging_type = ceres::SILENT;
+      solver_options.callbacks.push_back(&callback);
+      std::string invalid;
+      CHECK(solver_options.IsValid(&invalid)) << invalid;
+      ceres::GradientProblemSolver::Summary summary;
+      ceres::Solve(solver_options, problem, solve->weights->data(), &summary);
+      PretrainSolveStats& stats = solve->stats;
+      stats.problem = solve->name;
+      stats.iterations = static_cast<int>(summary.iterations.size());
+      stats.cost_evaluations = summary.num_cost_evaluations;
+      stats.gradient_evaluations = summary.num_gradient_evaluations;
+      stats.seconds = summary.total_time_in_seconds;
+      stats.evaluation_seconds = summary.cost_evaluation_time_in_seconds +
+                                 summary.gradient_evaluation_time_in_seconds;
+      stats.initial_cost = summary.initial_cost;
+      stats.final_cost = summary.final_cost;
+      solve->report = solve->name + ": " + summary.BriefReport();
+    } catch (...) {
+      solve->error = std::current_exception();
+    }
+  };
+
+  Solve skinning_solve;
+  skinning_solve.name = "skinning";
+  skinning_solve.objective =
+      std::make_unique<TermObjective>(std::vector<int>{skinning.num_parameters()});
+  skinning_solve.objective->AddTerm("skinning", skinning_term.get(), {0});
+  if (options.bone_weight > 0 && bone_term->num_samples() > 0) {
+    skinning_solve.objective->AddTerm("bones", bone_term.get(), {0});
+  }
+  skinning_solve.solver = &options.skinning_solver;
+  skinning_solve.weights = &avatar.skinning_parameters;
+  Solve shape_solve;
+  shape_solve.name = "shape";
+  shape_solve.objective =
+      std::make_unique<TermObjective>(std::vector<int>{shape.num_parameters()});
+  shape_solve.objective->AddTerm("sdf", &sdf_term, {0});
+  if (eikonal_term.num_samples() > 0 && options.eikonal_weight > 0) {
+    shape_solve.objective->AddTerm("eikonal", &eikonal_term, {0});
+  }
+  shape_solve.solver = &options.shape_solver;
+  shape_solve.weights = &avatar.shape_parameters;
+
+  // The time limit covers the set-up above too.
+  const auto seconds_left = [&]() {
+    return options.time_limit_seconds -
+           std::chrono::duration<double>(Clock::now() - start).count();
+  };
+  if (options.concurrent_solves && NumThreads() >= 2) {
+    // One thread per problem; the networks' passes then run single-threaded
+    // (one chunk, Eigen without its own threads) and the settings are put back
+    // afterwards.
+    const int num_threads = NumThreads();
+    const int eigen_threads = Eigen::nbThreads();
+    SetNumThreads(1);
+    Eigen::setNbThreads(1);
+    skinning_solve.time_limit = shape_solve.time_limit = seconds_left();
+    std::thread skinning_thread(run, &skinning_solve);
+    run(&shape_solve);
+    skinning_thread.join();
+    SetNumThreads(num_threads);
+    Eigen::setNbThreads(eigen_threads);
+  } else {
+    skinning_solve.time_limit = options.skinning_time_fraction * seconds_left();
+    run(&skinning_solve);
+    shape_solve.time_limit = seconds_left();
+    if (!skinning_solve.error) run(&shape_solve);
+  }
+  for (Solve* solve : {&skinning_solve, &shape_solve}) {
+    if (solve->error) std::rethrow_exception(solve->error);
+    result.iterations.insert(result.iterations.end(),
+                             solve->iterations.begin(),
+                             solve->iterations.end());
+    result.solves.push_back(solve->stats);
+  }
+  result.solver_report = skinning_solve.report + "; " + shape_solve.report;
   result.final_errors = EvaluatePretraining(body,
                                             avatar,
                                             options.num_evaluation_points,

@@ -3,19 +3,29 @@
 // that the joint optimisation of stage 2 starts from a body-shaped SDF and
 // body-like skinning weights.
 //
-// Terms (cost_functions/canonical_terms.h), all in canonical space:
-//   sdf       f_sdf(x) - SDF_body(x) at near-surface samples (surface + N(0,
-//   sigma)) and
-//             uniform samples in the padded body box;
-//   eikonal   |grad f_sdf| - 1 at jittered surface points;
-//   skinning  w(x) - w_body(x) at surface samples (body weights interpolated);
-//   bones     one-hot weights along the bones (SNARF's bootstrap), weight 10.
+// Terms, all in canonical space (cost_functions/canonical_terms.h, and
+// SkinningKlTerm below):
+//   sdf       f_sdf(x) - SDF_body(x) at near-surface samples (surface +
+//             N(0, sigma)) and uniform samples in the padded body box;
+//   eikonal   |grad f_sdf| - 1 at jittered surface points (off by default);
+//   skinning  KL(w_body(x) || w(x)) at surface samples (body weights
+//             interpolated), or |w(x) - w_body(x)|^2;
+//   bones     the same with one-hot targets at points along the bones
+//             (SNARF's bootstrap).
 // The shape and skinning networks share no weights, so they are two separate
 // problems, each solved in full batch with ceres::GradientProblemSolver
 // (L-BFGS): one L-BFGS over both would mix curvature estimates of two
-// unrelated, differently scaled problems.
+// unrelated, differently scaled problems. Being independent, they run at the
+// same time on two threads.
+//
+// Defaults are chosen by measurement on the default body (BENCHMARKS.md,
+// bench/pretrain_bench.cc): 2-core Xeon, 60 s, shape network 96 x 4 and
+// skinning network 64 x 3 reach ~1.2 mm near-surface SDF RMS and ~0.015
+// skinning L1.
 #ifndef PINA_CERES_FIT_PRETRAIN_H_
 #define PINA_CERES_FIT_PRETRAIN_H_
+
+#include <ceres/types.h>
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -23,31 +33,113 @@
 #include <string>
 #include <vector>
 
+#include "cost_functions/residual_term.h"
 #include "pina_ceres/body/body_model.h"
+#include "pina_ceres/field/skinning_network.h"
 #include "pina_ceres/fit/avatar.h"
 #include "pina_ceres/geometry/triangle_mesh.h"
 
 namespace pina {
 
+// How the skinning network's weights w are compared with their targets t (the
+// body's weights at surface points, one-hot weights at bone points).
+enum class PretrainSkinningLoss {
+  // |w - t|^2 (SkinningWeightTerm). Measured: points whose softmax saturated
+  // on a wrong bone get almost no gradient (~ w (1 - w)) and stay wrong; with
+  // 64 x 3, 1500 L-BFGS iterations left ~9% of the surface on a wrong bone
+  // (skinning L1 ~0.2).
+  kSquared,
+  // KL(t || w) (SkinningKlTerm): gradient w - t on the scaled logits, which
+  // never vanishes; same set-up: skinning L1 0.017-0.024.
+  kKlDivergence,
+};
+
+// r_s = weight sqrt(2 KL(t_s || w(x_s))) for the skinning network's weights w
+// (softmax of the scaled logits) and target distributions t_s (columns sum to
+// 1); cost 1/2 r^2 = weight^2 KL, 0 at a perfect fit. Its gradient with
+// respect to the scaled logits of sample s is weight^2 (w_s - t_s).
+class SkinningKlTerm : public FusedResidualTerm<SkinningKlTerm> {
+ public:
+  SkinningKlTerm(const SkinningNetwork* network,
+                 Eigen::Matrix3Xd points,
+                 Eigen::MatrixXd target_weights,  // num_bones x N.
+                 double weight);
+
+  int num_samples() const override { return static_cast<int>(points_.cols()); }
+  int residuals_per_sample() const override { return 1; }
+  const std::vector<int>& parameter_block_sizes() const override {
+    return sizes_;
+  }
+
+ private:
+  friend class FusedResidualTerm<SkinningKlTerm>;
+  bool Run(double const* const* parameters,
+           int begin,
+           int end,
+           double* residuals,
+           const double* residual_weights,
+           const WeightFunction* weight_function,
+           double* const* gradients) const;
+
+  const SkinningNetwork* network_;
+  Eigen::Matrix3Xd points_;
+  Eigen::MatrixXd target_;
+  Eigen::VectorXd entropy_;  // H(t_s), so that r = 0 at a perfect fit.
+  double weight_;
+  std::vector<int> sizes_;
+};
+
+// The Ceres line-search minimiser of one problem
+// (ceres::GradientProblemSolver::Options).
+struct PretrainSolverOptions {
+  ceres::LineSearchDirectionType line_search_direction = ceres::LBFGS;
+  ceres::LineSearchType line_search_type = ceres::WOLFE;
+  ceres::NonlinearConjugateGradientType nonlinear_conjugate_gradient_type =
+      ceres::POLAK_RIBIERE;
+  int max_lbfgs_rank = 20;
+  bool use_approximate_eigenvalue_bfgs_scaling = false;
+};
+
+// Defaults by measurement (BENCHMARKS.md "Stage-1 pretraining"; one thread
+// per network, 45-60 s, shape network 96-128 x 4, skinning network 64 x 3).
 struct PretrainOptions {
-  int num_near_surface_points = 8000;
+  // 4000 + 1000 SDF samples: 1.45 mm near-surface RMS where 8000 + 2000 gave
+  // 1.85 mm (half the iterations) and 2000 + 500 1.6 mm (overfitting).
+  int num_near_surface_points = 4000;
   double near_surface_sigma =
       0.01;  // Metres (IMPLEMENTATION_NOTES: N(0, 1 cm)).
-  int num_uniform_points = 2000;
+  int num_uniform_points = 1000;
   double box_padding = 0.1;  // Metres around the canonical body's bounding box.
-  int num_eikonal_points = 4000;
+  // The Eikonal term is off: the SDF targets already pin the field down near
+  // the surface and in the box, and the term's double-backward pass costs
+  // ~3 SDF samples per point. Measured: 500 points, 2.1 mm instead of 1.45 mm;
+  // 4000 points (weight 0.1), 4.4 mm instead of 2.3 mm. Stage 2 has its own.
+  int num_eikonal_points = 0;
   double eikonal_sigma = 0.05;
   int num_skinning_points = 4000;
-  int bone_points_per_bone = 3;
+  // One-hot targets at the bone midpoints only, weight 1: the points next to
+  // the joints, where the body's surface weights are blends of ~0.5, pull
+  // against those weights. Measured (KL loss, 1500 iterations), skinning L1:
+  // no bone term 0.017; 1 point per bone, weight 1: 0.019; 3 points, weight
+  // 1: 0.024; weight 3: 0.037; weight 10 (SNARF's): 0.060.
+  int bone_points_per_bone = 1;
   double sdf_weight = 1.0;
   double eikonal_weight = 0.1;
   double skinning_weight = 1.0;
-  double bone_weight = 10.0;
-  // L-BFGS limits per problem, whichever comes first; the time limit is shared,
-  // the skinning problem (first) gets `skinning_time_fraction` of it.
+  double bone_weight = 1.0;
+  PretrainSkinningLoss skinning_loss = PretrainSkinningLoss::kKlDivergence;
+  // Limits per problem, whichever comes first. The time limit covers the whole
+  // call except the final evaluation: sampling and targets, then the solves.
   int max_iterations = 5000;
   double time_limit_seconds = 60.0;
+  // With at least 2 threads (NumThreads()), the two problems are solved at the
+  // same time, one thread each, each with the whole time limit. Otherwise one
+  // after the other, the skinning problem (first) with
+  // `skinning_time_fraction` of the time left.
+  bool concurrent_solves = true;
   double skinning_time_fraction = 0.25;
+  PretrainSolverOptions skinning_solver;
+  PretrainSolverOptions shape_solver;
   // Held-out points for the reported errors.
   int num_evaluation_points = 4000;
   uint64_t seed = 1;
@@ -70,12 +162,25 @@ struct PretrainErrors {
       0.0;  // Mean over surface points of sum_b |w_b - w_body,b|.
 };
 
+// Work of one problem's solve (from Ceres' summary).
+struct PretrainSolveStats {
+  std::string problem;
+  int iterations = 0;
+  int cost_evaluations = 0;
+  int gradient_evaluations = 0;
+  double seconds = 0.0;
+  double evaluation_seconds = 0.0;  // Cost and gradient evaluations.
+  double initial_cost = 0.0;
+  double final_cost = 0.0;
+};
+
 struct PretrainResult {
   Avatar avatar;
   PretrainErrors initial_errors;
   PretrainErrors final_errors;
   std::vector<PretrainIteration> iterations;
   std::string solver_report;  // Ceres' brief reports of both problems.
+  std::vector<PretrainSolveStats> solves;  // Skinning, then shape.
 };
 
 // The body in the avatar's canonical pose (translation 0), the proxy of
@@ -87,7 +192,11 @@ TriangleMesh CanonicalBodyMesh(const BodyModel& body,
 // Pretrains `initial` (its options, body_model, betas and canonical pose;
 // weights are initialised when empty: geometric init for the shape, small
 // logits for the skinning) against `body`. `progress`, when set, is called
-// after every iteration.
+// after every iteration of either problem; with concurrent solves from two
+// threads, one call at a time, the problems' iterations interleaved.
+// Concurrent solves set NumThreads() and Eigen's thread count to 1 for their
+// duration and put them back afterwards (NumThreads() then returns the value
+// it returned before, even if that was OpenMP's default).
 PretrainResult PretrainAvatar(
     const BodyModel& body,
     const Avatar& initial,
