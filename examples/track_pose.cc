@@ -17,7 +17,6 @@
 #include <glog/logging.h>
 
 #include <Eigen/Geometry>
-#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
@@ -25,6 +24,7 @@
 #include <vector>
 
 #include "cost_functions/deformed_sdf_terms.h"
+#include "cost_functions/pose_residuals.h"
 #include "cost_functions/residual_term_cost_function.h"
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/data/rgbd_frame.h"
@@ -42,19 +42,31 @@ DEFINE_string(depth, "", "16-bit depth PNG of the frame.");
 DEFINE_string(mask, "", "Optional person mask PNG (nonzero = person).");
 DEFINE_int32(frame, 0, "Row of --init_poses to start from.");
 DEFINE_string(output, "", "Where to write the tracked pose (.npz, one row).");
-DEFINE_string(cam_from_world, "",
+DEFINE_string(cam_from_world,
+              "",
               "12 comma-separated values, the camera-from-world transform "
               "[R | t] row by row (\"1,0,0,0,0,1,0,0,0,0,1,0\" when the poses "
               "are in camera coordinates); empty: pina_synth's camera at "
               "--camera_distance.");
 DEFINE_double(camera_distance, 2.5, "pina_synth's --camera_distance (m).");
-DEFINE_string(fixed_joints, "7,8,10,11,12,13,14,15,20,21,22,23",
+DEFINE_string(fixed_joints,
+              "7,8,10,11,12,13,14,15,20,21,22,23",
               "Joints (SMPL indices) held at their initial rotation. Default: "
               "ankles, feet, neck, collars, head, wrists and hands, which a "
               "depth frame barely constrains (a few dozen pixels each; a "
               "collar trades off against its shoulder).");
+DEFINE_double(prior_weight,
+              0.2,
+              "Weight (per radian) of the prior towards the initial pose in "
+              "the first solve; 0: PINA's residuals only.");
+DEFINE_bool(keep_prior,
+            false,
+            "Keep the prior in the final solve too: for noisy depth or an "
+            "avatar that is not quite the subject, where PINA's residuals "
+            "alone pull weakly seen joints astray.");
 DEFINE_int32(max_points, 2000, "Depth points used at most (evenly spread).");
-DEFINE_double(loss_scale, 0.01,
+DEFINE_double(loss_scale,
+              0.01,
               "SoftLOne loss scale (m): PINA's L1 beyond it, quadratic below.");
 DEFINE_int32(max_iterations, 50, "Levenberg-Marquardt iterations at most.");
 // Shared with the sequence tools (defined in pina_ceres/data).
@@ -72,7 +84,11 @@ std::vector<double> ParseNumbers(const std::string& flag,
   for (std::string item; std::getline(stream, item, ',');) {
     char* end = nullptr;
     values.push_back(std::strtod(item.c_str(), &end));
-    PINA_INPUT_CHECK(!item.empty() && *end == '\0', "--", flag, ": '", item,
+    PINA_INPUT_CHECK(!item.empty() && *end == '\0',
+                     "--",
+                     flag,
+                     ": '",
+                     item,
                      "' is not a number");
   }
   return values;
@@ -86,7 +102,8 @@ Eigen::Isometry3d CamFromWorld() {
   }
   const std::vector<double> values =
       ParseNumbers("cam_from_world", FLAGS_cam_from_world);
-  PINA_INPUT_CHECK(values.size() == 12, "--cam_from_world: expected 12 values, got ",
+  PINA_INPUT_CHECK(values.size() == 12,
+                   "--cam_from_world: expected 12 values, got ",
                    values.size());
   Eigen::Isometry3d cam_from_world = Eigen::Isometry3d::Identity();
   cam_from_world.matrix().topRows<3>() =
@@ -105,16 +122,24 @@ int Run() {
   // The variables: the pose of the frame, from its initial estimate.
   const PoseSequence initial = ReadPoseSequence(FLAGS_init_poses);
   PINA_INPUT_CHECK(FLAGS_frame >= 0 && FLAGS_frame < initial.num_frames(),
-                   FLAGS_init_poses, ": --frame=", FLAGS_frame,
-                   " but the file has ", initial.num_frames(), " poses");
+                   FLAGS_init_poses,
+                   ": --frame=",
+                   FLAGS_frame,
+                   " but the file has ",
+                   initial.num_frames(),
+                   " poses");
   PoseVector pose = initial.poses[FLAGS_frame];
   Eigen::Vector3d translation = initial.translations[FLAGS_frame];
   std::vector<int> fixed_pose_values;  // Indices into the 72 pose values.
   for (double joint : ParseNumbers("fixed_joints", FLAGS_fixed_joints)) {
-    PINA_INPUT_CHECK(joint == std::floor(joint) && joint >= 0 &&
-                         joint < kNumJoints,
-                     "--fixed_joints: ", joint, " is not a joint index 0..23");
-    for (int k = 0; k < 3; ++k) fixed_pose_values.push_back(3 * joint + k);
+    PINA_INPUT_CHECK(
+        joint == std::floor(joint) && joint >= 0 && joint < kNumJoints,
+        "--fixed_joints: ",
+        joint,
+        " is not a joint index 0..23");
+    for (int k = 0; k < 3; ++k) {
+      fixed_pose_values.push_back(3 * static_cast<int>(joint) + k);
+    }
   }
 
   // The avatar: networks, weights, and the body it was learned on.
@@ -169,64 +194,64 @@ int Run() {
   ceres::Problem problem(problem_options);
   // The term's blocks, in its order: shape, skinning, pose, translation.
   const std::vector<double*> blocks = {shape_weights.data(),
-                                       skinning_weights.data(), pose.data(),
+                                       skinning_weights.data(),
+                                       pose.data(),
                                        translation.data()};
   const int term = cache.AddTerm(&on_surface, blocks);
   ceres::SoftLOneLoss loss(FLAGS_loss_scale);  // PINA's L1, smoothed.
   for (int s = 0; s < on_surface.num_samples(); ++s) {
     problem.AddResidualBlock(
-        new ResidualTermCostFunction(&on_surface, s, &cache, term), &loss,
+        new ResidualTermCostFunction(&on_surface, s, &cache, term),
+        &loss,
         blocks);
   }
+  // Your own residuals share the problem. Here: a weak prior towards the
+  // initial pose, because a surface hardly shows a limb's twist about its own
+  // axis, and far from the solution such unseen directions drift into wrong
+  // minima. It is removed for the final solve (below), so that it does not
+  // bias the result towards the initial estimate.
+  PoseResidualWeights prior_weights;
+  prior_weights.rotation = FLAGS_prior_weight;  // Per radian.
+  prior_weights.translation = 0.0;              // The surface fixes it.
+  const ceres::ResidualBlockId prior =
+      FLAGS_prior_weight > 0
+          ? problem.AddResidualBlock(
+                new InitialPoseCost(pose, translation, prior_weights),
+                nullptr,
+                pose.data(),
+                translation.data())
+          : nullptr;
   // The avatar is known: its networks stay fixed, and so do the joints the
   // frame cannot tell; the rest of the pose and the translation move.
   problem.SetParameterBlockConstant(shape_weights.data());
   problem.SetParameterBlockConstant(skinning_weights.data());
   if (!fixed_pose_values.empty()) {
-    problem.SetManifold(pose.data(), new ceres::SubsetManifold(
-                                         kNumPoseParameters, fixed_pose_values));
+    problem.SetManifold(
+        pose.data(),
+        new ceres::SubsetManifold(kNumPoseParameters, fixed_pose_values));
   }
   cache.SetProblem(&problem);  // No Jacobians for the constant blocks.
 
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_QR;  // At most 75 variables.
-  // The default first step (radius 1e4) is nearly a Gauss-Newton step, which
-  // throws weakly observed joints far out of the avatar's range; a small
-  // initial radius lets Levenberg-Marquardt widen it as the model proves good.
-  options.initial_trust_region_radius = 0.1;
-  if (getenv("DBG_MTR")) options.max_trust_region_radius = atof(getenv("DBG_MTR"));
-  if (getenv("DBG_TR")) options.initial_trust_region_radius = atof(getenv("DBG_TR"));
-  if (getenv("DBG_NOJS")) options.jacobi_scaling = false;
   options.max_num_iterations = FLAGS_max_iterations;
   options.num_threads = NumThreads();
   options.minimizer_progress_to_stdout = VLOG_IS_ON(1);  // --v=1.
   ceres::Solver::Summary summary;
-  if (getenv("DBG_C2F")) {
-    // Stage 1: the root (global orientation) and translation only.
-    std::vector<int> body_values;
-    for (int k = 3; k < kNumPoseParameters; ++k) body_values.push_back(k);
-    problem.SetManifold(pose.data(), new ceres::SubsetManifold(kNumPoseParameters, body_values));
-    ceres::Solve(options, &problem, &summary);
-    LOG(INFO) << "stage 1: " << summary.BriefReport();
-    if (getenv("DBG_C2F")[0] == '2') {
-      std::vector<int> v = fixed_pose_values;
-      for (int j : {4, 5, 7, 8, 18, 19, 20, 21}) for (int k = 0; k < 3; ++k) v.push_back(3 * j + k);
-      std::sort(v.begin(), v.end()); v.erase(std::unique(v.begin(), v.end()), v.end());
-      problem.SetManifold(pose.data(), new ceres::SubsetManifold(kNumPoseParameters, v));
-      ceres::Solve(options, &problem, &summary);
-      LOG(INFO) << "stage 2: " << summary.BriefReport();
-    }
-    problem.SetManifold(pose.data(), fixed_pose_values.empty() ? nullptr : new ceres::SubsetManifold(kNumPoseParameters, fixed_pose_values));
-  }
   ceres::Solve(options, &problem, &summary);
-  LOG(INFO) << summary.BriefReport();
-  PINA_INPUT_CHECK(summary.IsSolutionUsable(), "tracking failed: ",
-                   summary.message);
+  LOG(INFO) << (prior ? "with the prior: " : "") << summary.BriefReport();
+  if (prior != nullptr && !FLAGS_keep_prior && summary.IsSolutionUsable()) {
+    problem.RemoveResidualBlock(prior);  // PINA's residuals alone, from here.
+    ceres::Solve(options, &problem, &summary);
+    LOG(INFO) << "without: " << summary.BriefReport();
+  }
+  PINA_INPUT_CHECK(
+      summary.IsSolutionUsable(), "tracking failed: ", summary.message);
 
   // The term can be evaluated outside Ceres too: all samples at the solution.
   Eigen::VectorXd sdf(on_surface.num_samples());
-  on_surface.Evaluate(blocks.data(), 0, on_surface.num_samples(), sdf.data(),
-                      nullptr, nullptr);
+  on_surface.Evaluate(
+      blocks.data(), 0, on_surface.num_samples(), sdf.data(), nullptr, nullptr);
   LOG(INFO) << points.cols() << " of " << num_points << " depth points, "
             << on_surface.num_without_root()
             << " without a correspondence; RMS distance to the surface "
@@ -246,7 +271,8 @@ int Run() {
 
 int main(int argc, char** argv) {
   return pina::RunTool(
-      argc, argv,
+      argc,
+      argv,
       "Tracks the pose of one depth frame with a fixed avatar.\n"
       "  track_pose --avatar=A.avatar --depth=frame.png "
       "--intrinsics=camera.json --init_poses=poses.npz --output=tracked.npz",

@@ -81,17 +81,23 @@ struct Perturbation {
 };
 const std::vector<Perturbation>& Perturbations() {
   static const std::vector<Perturbation> perturbations = {
-      {0, -1, Eigen::Vector3d::UnitY()},  {1, 4, Eigen::Vector3d::UnitX()},
-      {2, 5, Eigen::Vector3d::UnitZ()},   {3, 6, Eigen::Vector3d::UnitX()},
-      {4, 7, Eigen::Vector3d::UnitX()},   {5, 8, Eigen::Vector3d::UnitX()},
-      {16, 18, Eigen::Vector3d::UnitZ()}, {17, 19, Eigen::Vector3d::UnitX()},
-      {18, 20, Eigen::Vector3d::UnitZ()}, {19, 21, Eigen::Vector3d::UnitX()},
+      {0, -1, Eigen::Vector3d::UnitY()},
+      {1, 4, Eigen::Vector3d::UnitX()},
+      {2, 5, Eigen::Vector3d::UnitZ()},
+      {3, 6, Eigen::Vector3d::UnitX()},
+      {4, 7, Eigen::Vector3d::UnitX()},
+      {5, 8, Eigen::Vector3d::UnitX()},
+      {16, 18, Eigen::Vector3d::UnitZ()},
+      {17, 19, Eigen::Vector3d::UnitX()},
+      {18, 20, Eigen::Vector3d::UnitZ()},
+      {19, 21, Eigen::Vector3d::UnitX()},
   };
   return perturbations;
 }
 
 // `pose` with every perturbed joint turned by `degrees`.
-PoseVector PerturbPose(const BodyPoser& poser, const PoseVector& pose,
+PoseVector PerturbPose(const BodyPoser& poser,
+                       const PoseVector& pose,
                        double degrees) {
   BoneTransforms<double> bones;
   poser.PoseVertices(pose, Eigen::Vector3d::Zero(), &bones);
@@ -143,10 +149,10 @@ class TrackPoseTest : public ::testing::Test {
     const Clock::time_point start = Clock::now();
     // Not MakeTestDir(): there is no current test in SetUpTestSuite. One per
     // process, so that builds running the test at once do not collide.
-    dir_ = new std::string((std::filesystem::temp_directory_path() /
-                            ("pina_test_TrackPoseTest_" +
-                             std::to_string(getpid())))
-                               .string());
+    dir_ = new std::string(
+        (std::filesystem::temp_directory_path() /
+         ("pina_test_TrackPoseTest_" + std::to_string(getpid())))
+            .string());
     std::filesystem::remove_all(*dir_);
     std::filesystem::create_directories(*dir_);
     const BodyModel body = MakeDefaultBody();
@@ -190,8 +196,8 @@ class TrackPoseTest : public ::testing::Test {
     Eigen::Vector3d box_min, box_max;
     canonical_body.BoundingBox(&box_min, &box_max);
     const Eigen::Vector3d padding = Eigen::Vector3d::Constant(0.05);
-    TriangleMesh mesh = ExtractCanonicalMesh(avatar, box_min - padding,
-                                             box_max + padding, 256);
+    TriangleMesh mesh =
+        ExtractCanonicalMesh(avatar, box_min - padding, box_max + padding, 256);
     const CanonicalSkeleton skeleton(poser, avatar.canonical_pose);
     const SkinningNetwork skinning(avatar.skinning_options);
     const NetworkSkinningField field(skinning,
@@ -252,11 +258,16 @@ class TrackPoseTest : public ::testing::Test {
     PoseVector pose = truth_pose_;
     Eigen::Vector3d translation = truth_translation_;
     const std::vector<double*> blocks = {shape_weights.data(),
-                                         skinning_weights.data(), pose.data(),
+                                         skinning_weights.data(),
+                                         pose.data(),
                                          translation.data()};
     std::vector<double> sdf(points.size());
-    on_surface.Evaluate(blocks.data(), 0, on_surface.num_samples(), sdf.data(),
-                        nullptr, nullptr);
+    on_surface.Evaluate(blocks.data(),
+                        0,
+                        on_surface.num_samples(),
+                        sdf.data(),
+                        nullptr,
+                        nullptr);
     num_pixels_ = static_cast<int>(points.size());
     num_off_surface_ = on_surface.num_without_root();
     for (double value : sdf) num_off_surface_ += std::abs(value) > 0.003;
@@ -285,21 +296,16 @@ int TrackPoseTest::num_pixels_ = 0, TrackPoseTest::num_off_surface_ = 0;
 double TrackPoseTest::pretrain_seconds_ = 0, TrackPoseTest::setup_seconds_ = 0;
 PretrainErrors TrackPoseTest::pretrain_errors_;
 
-// KNOWN FAILING, disabled (work in progress, issue 3): tracking does not yet recover
-// the pose — measured 2026-12-13: translation error 14.9 mm (from 50 mm) and up to
-// 29.9° on the perturbed joints (from 10°), target 5 mm / 1°. Run it with
-// --gtest_also_run_disabled_tests.
-TEST_F(TrackPoseTest, DISABLED_RecoversAPerturbedPose) {
+TEST_F(TrackPoseTest, RecoversAPerturbedPose) {
   // The frame must show the body and be (nearly all) the avatar's surface.
   ASSERT_GT(num_pixels_, 3000);
   EXPECT_LT(num_off_surface_, 0.02 * num_pixels_);
   const Clock::time_point start = Clock::now();
-  const RunResult run = RunTrackPose(
-      *dir_,
-      "--avatar=avatar.avatar --depth=depth.png --mask=mask.png "
-      "--intrinsics=camera.json --init_poses=init.npz --frame=1 "
-      "--output=tracked.npz " +
-          std::string(getenv("DBG_ARGS") ? getenv("DBG_ARGS") : ""));
+  const RunResult run =
+      RunTrackPose(*dir_,
+                   "--avatar=avatar.avatar --depth=depth.png --mask=mask.png "
+                   "--intrinsics=camera.json --init_poses=init.npz --frame=1 "
+                   "--output=tracked.npz");
   const double track_seconds = SecondsSince(start);
   ASSERT_EQ(run.exit_status, 0) << run.err;
 
@@ -311,8 +317,8 @@ TEST_F(TrackPoseTest, DISABLED_RecoversAPerturbedPose) {
   EXPECT_LE(translation_error, 0.005);
   double max_error = 0;
   for (const Perturbation& p : Perturbations()) {
-    EXPECT_NEAR(JointErrorDegrees(init_pose_, truth_pose_, p.joint), 10.0,
-                1e-6);
+    EXPECT_NEAR(
+        JointErrorDegrees(init_pose_, truth_pose_, p.joint), 10.0, 1e-6);
     const double error =
         JointErrorDegrees(tracked.poses[0], truth_pose_, p.joint);
     EXPECT_LE(error, 1.0) << kJointNames[p.joint];
@@ -321,16 +327,21 @@ TEST_F(TrackPoseTest, DISABLED_RecoversAPerturbedPose) {
   std::printf(
       "setup %.1f s (pretraining %.1f s: SDF RMS %.1f mm, skinning L1 %.3f), "
       "%d pixels (%d off the avatar's surface); tracking %.1f s\n",
-      setup_seconds_, pretrain_seconds_,
+      setup_seconds_,
+      pretrain_seconds_,
       1000 * pretrain_errors_.near_surface_sdf_rms,
-      pretrain_errors_.skinning_l1, num_pixels_, num_off_surface_,
+      pretrain_errors_.skinning_l1,
+      num_pixels_,
+      num_off_surface_,
       track_seconds);
   std::printf(
       "translation error %.2f mm (from 50 mm); perturbed joints: max %.3f "
       "deg (from 10 deg)\nall joints (deg):",
-      1000 * translation_error, max_error);
+      1000 * translation_error,
+      max_error);
   for (int joint = 0; joint < kNumJoints; ++joint) {
-    std::printf(" %s %.2f", kJointNames[joint],
+    std::printf(" %s %.2f",
+                kJointNames[joint],
                 JointErrorDegrees(tracked.poses[0], truth_pose_, joint));
   }
   std::printf("\n");
