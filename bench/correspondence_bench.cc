@@ -2,10 +2,7 @@
 // body in a walking pose, for the skinning fields the search can run on:
 //
 //   BodyField[Boxed]  BodySkinningField evaluated at every iteration, batched
-//   per
-//                  chunk: the stand-in for the skinning MLP (a real network
-//                  pass is slower per point; see IMPLEMENTATION_NOTES: 8.5k
-//                  points/s for an MLP field).
+//                  per chunk ([Boxed]: with canonical_box).
 //   GaussianField  the analytic Gaussian-joint field, also per query.
 //   Grid           the voxel grid pre-blended with the bones (Fast-SNARF),
 //                  evaluated per candidate.
@@ -17,6 +14,14 @@
 //                  (to compare the two strategies).
 //   BlendGrid      the per-pose cost of pre-blending the grid.
 //   GridResolution grid roots against the body field's own roots, by grid size.
+//   Network        the skinning MLP (fitted to the body's weights; widths from
+//                  the arguments) evaluated at every iteration.
+//   NetworkGrid    the MLP's roots the fast way (DeformedAvatarModel::
+//                  search_grid): Broyden on a 64x64x16 grid sampled from the
+//                  network (sampled once: the networks are constant while
+//                  tracking; NetworkGridSampling is its cost), blended per
+//                  pose, then Newton steps on the network for every valid
+//                  candidate.
 //
 // Query points: canonical body vertices displaced by N(0, 1 cm),
 // forward-skinned through the same field, so each point's true root is known;
@@ -26,16 +31,22 @@
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Core>
+#include <time.h>
+
 #include <algorithm>
+#include <map>
+#include <memory>
 #include <random>
 #include <vector>
 
+#include "bench/fitted_skinning.h"
 #include "pina_ceres/body/default_body.h"
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/deform/body_skinning_field.h"
 #include "pina_ceres/deform/canonical_skeleton.h"
 #include "pina_ceres/deform/correspondence_search.h"
 #include "pina_ceres/deform/forward_skinning.h"
+#include "pina_ceres/deform/network_skinning_field.h"
 #include "pina_ceres/util/parallel.h"
 
 namespace pina {
@@ -91,6 +102,22 @@ class OpaqueSkinning : public ForwardSkinning {
   const ForwardSkinning& inner_;
 };
 
+// Threads of pina's loops and of Eigen's matrix products (0: defaults). With
+// one loop thread the loop body runs outside an active OpenMP region, where
+// Eigen would otherwise parallelise the network's products itself.
+void SetThreads(int threads) {
+  SetNumThreads(threads);
+  Eigen::setNbThreads(threads);
+}
+
+// CPU seconds of the whole process (all threads): on a loaded machine, points
+// per CPU second times the cores is what an idle machine would reach.
+double ProcessCpuSeconds() {
+  timespec now;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &now);
+  return now.tv_sec + 1e-9 * now.tv_nsec;
+}
+
 double FoundFraction(const Correspondences& found,
                      const Eigen::Matrix3Xd& truth,
                      double tolerance) {
@@ -119,7 +146,7 @@ void RunSearch(
     InitialJacobian initial_jacobian = InitialJacobian::kExact,
     const Eigen::AlignedBox3d& canonical_box = Eigen::AlignedBox3d()) {
   const Scene& scene = GetScene();
-  SetNumThreads(static_cast<int>(state.range(0)));
+  SetThreads(static_cast<int>(state.range(0)));
   const Eigen::Matrix3Xd truth = scene.truth.leftCols(num_points);
   const Eigen::Matrix3Xd deformed = truth_skinning.Deform(truth);
   CorrespondenceOptions options;
@@ -127,10 +154,14 @@ void RunSearch(
   options.initial_jacobian = initial_jacobian;
   options.canonical_box = canonical_box;
   Correspondences found;
+  const double cpu_start = ProcessCpuSeconds();
   for (auto _ : state) {
     found = SearchCorrespondences(search_skinning, deformed, options);
     benchmark::DoNotOptimize(found.canonical.data());
   }
+  state.counters["points_per_cpu_s"] =
+      static_cast<double>(state.iterations()) * num_points /
+      (ProcessCpuSeconds() - cpu_start);
   state.SetItemsProcessed(state.iterations() * num_points);
   state.counters["points_per_s"] =
       benchmark::Counter(static_cast<double>(state.iterations()) * num_points,
@@ -149,7 +180,7 @@ void RunSearch(
     }
   }
   state.counters["diverged_share"] = diverged_iterations / iterations;
-  SetNumThreads(0);
+  SetThreads(0);
 }
 
 void BM_BodyField(benchmark::State& state) {
@@ -216,20 +247,20 @@ void BM_GridBatched(benchmark::State& state) {
 
 void BM_BlendGrid(benchmark::State& state) {
   const Scene& scene = GetScene();
-  SetNumThreads(static_cast<int>(state.range(0)));
+  SetThreads(static_cast<int>(state.range(0)));
   for (auto _ : state) {
     const BlendedGridSkinning skinning(scene.grid, scene.bones);
     benchmark::DoNotOptimize(&skinning);
   }
   state.counters["nodes"] = static_cast<double>(scene.grid.num_nodes());
-  SetNumThreads(0);
+  SetThreads(0);
 }
 
 // Grid of dims (range 1..3): search on the grid for points deformed by the body
 // field, then the distance of the grid roots to the field's true roots.
 void BM_GridResolution(benchmark::State& state) {
   const Scene& scene = GetScene();
-  SetNumThreads(static_cast<int>(state.range(0)));
+  SetThreads(static_cast<int>(state.range(0)));
   const Eigen::Vector3i dims(static_cast<int>(state.range(1)),
                              static_cast<int>(state.range(2)),
                              static_cast<int>(state.range(3)));
@@ -270,7 +301,93 @@ void BM_GridResolution(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(state.iterations()) * num_points,
                          benchmark::Counter::kIsRate);
   state.counters["MB"] = 64.0 * grid.num_nodes() / 1e6;  // Float nodes.
-  SetNumThreads(0);
+  SetThreads(0);
+}
+
+// A skinning network of `width` x `depth` fitted to the body, and its field.
+struct NetworkScene {
+  SkinningNetwork network;
+  std::vector<double> parameters;
+  NetworkSkinningField field;
+
+  NetworkScene(int width, int depth)
+      : network(Options(width, depth)),
+        parameters(FitSkinningNetworkToBody(GetScene().model, network)),
+        field(network, parameters.data()) {}
+
+  static SkinningNetworkOptions Options(int width, int depth) {
+    SkinningNetworkOptions options;
+    options.hidden_widths.assign(depth, width);
+    return options;
+  }
+};
+
+const NetworkScene& GetNetworkScene(int width, int depth) {
+  static std::map<std::pair<int, int>, const NetworkScene*> scenes;
+  const NetworkScene*& scene = scenes[{width, depth}];
+  if (scene == nullptr) scene = new NetworkScene(width, depth);
+  return *scene;
+}
+
+// Arguments: threads, width, depth.
+void BM_Network(benchmark::State& state) {
+  const Scene& scene = GetScene();
+  const NetworkScene& network = GetNetworkScene(
+      static_cast<int>(state.range(1)), static_cast<int>(state.range(2)));
+  const FieldSkinning skinning(network.field, scene.bones);
+  RunSearch(
+      state, skinning, skinning, 2000, 128, InitialJacobian::kExact, scene.box);
+}
+
+// Arguments: threads, width, depth, Newton steps.
+void BM_NetworkGrid(benchmark::State& state) {
+  const Scene& scene = GetScene();
+  SetThreads(static_cast<int>(state.range(0)));
+  const NetworkScene& network = GetNetworkScene(
+      static_cast<int>(state.range(1)), static_cast<int>(state.range(2)));
+  const int newton_steps = static_cast<int>(state.range(3));
+  const NetworkSkinningGridCache cache(scene.box);
+  const std::shared_ptr<const SkinningWeightGrid> grid =
+      cache.Get(network.network, network.parameters.data());
+  const FieldSkinning exact(network.field, scene.bones);
+  const int num_points = kNumPoints;
+  const Eigen::Matrix3Xd truth = scene.truth.leftCols(num_points);
+  const Eigen::Matrix3Xd deformed = exact.Deform(truth);
+  CorrespondenceOptions options;
+  options.canonical_box = scene.box;
+  Correspondences found;
+  const double cpu_start = ProcessCpuSeconds();
+  for (auto _ : state) {
+    const BlendedGridSkinning skinning(*grid, scene.bones);
+    found = SearchCorrespondences(skinning, deformed, options);
+    RefineCorrespondences(exact, deformed, newton_steps, options, &found);
+    benchmark::DoNotOptimize(found.canonical.data());
+  }
+  state.counters["points_per_cpu_s"] =
+      static_cast<double>(state.iterations()) * num_points /
+      (ProcessCpuSeconds() - cpu_start);
+  state.counters["points_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * num_points,
+                         benchmark::Counter::kIsRate);
+  state.counters["found"] = FoundFraction(found, truth, 1e-4);
+  state.counters["valid_per_point"] =
+      static_cast<double>(found.num_valid()) / found.num_points;
+  SetThreads(0);
+}
+
+// Arguments: threads, width, depth.
+void BM_NetworkGridSampling(benchmark::State& state) {
+  const Scene& scene = GetScene();
+  SetThreads(static_cast<int>(state.range(0)));
+  const NetworkScene& network = GetNetworkScene(
+      static_cast<int>(state.range(1)), static_cast<int>(state.range(2)));
+  std::vector<double> parameters = network.parameters;
+  const NetworkSkinningGridCache cache(scene.box);
+  for (auto _ : state) {
+    parameters[0] += 1e-9;  // A new parameter vector each time.
+    benchmark::DoNotOptimize(cache.Get(network.network, parameters.data()));
+  }
+  SetThreads(0);
 }
 
 // Arguments: threads[, chunk size].
@@ -318,6 +435,25 @@ BENCHMARK(BM_GridResolution)
     ->Args({2, 64, 64, 16})
     ->Args({2, 96, 96, 24})
     ->Args({2, 128, 128, 32})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+// Arguments: threads, width, depth[, Newton steps]; 64 x 3 is pina_pretrain's
+// skinning network, 128 x 4 SkinningNetworkOptions' default.
+BENCHMARK(BM_Network)
+    ->Args({2, 64, 3})
+    ->Args({2, 128, 4})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_NetworkGrid)
+    ->Args({2, 64, 3, 2})
+    ->Args({2, 64, 3, 4})
+    ->Args({2, 128, 4, 4})
+    ->Args({1, 64, 3, 4})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_NetworkGridSampling)
+    ->Args({2, 64, 3})
+    ->Args({2, 128, 4})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

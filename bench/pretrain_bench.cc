@@ -5,19 +5,25 @@
 // Benchmark: one run is tens of seconds and the figures of interest are
 // errors, not a per-call time.
 //
-//   pretrain_bench --setups=lbfgs,lbfgs_scaled,bfgs_scaled,ncg \
+//   pretrain_bench --setups=default,lbfgs,lbfgs_scaled,ncg \
 //       --time_limits=20,40,60 --repetitions=3
 //   pretrain_bench --body_weights   (what the body's own weights look like)
 //
 // Set-ups (all ceres::GradientProblemSolver over the same TermObjectives);
-// "a+b" is solver a for the skinning problem and b for the shape problem:
+// "a+b" is solver a for the skinning problem and b for the shape problem, and
+// "default" PretrainOptions' (lbfgs_scaled+lbfgs):
 //   lbfgs          L-BFGS, Wolfe line search, H0 = identity (Ceres' default);
 //   lbfgs_scaled   L-BFGS, Wolfe, H0 = (s'y / y'y) I
 //                  (use_approximate_eigenvalue_bfgs_scaling);
-//   lbfgs_armijo   L-BFGS, Armijo line search, H0 = identity;
-//   bfgs, bfgs_scaled   dense BFGS, Wolfe, H0 = identity / scaled;
+//   bfgs, bfgs_scaled   dense BFGS, Wolfe, H0 = identity / scaled (an
+//                  n x n matrix: 0.8 GB for the 64 x 3 skinning network's
+//                  10^4 weights, 19 GB for the 96 x 4 shape network's);
 //   ncg            nonlinear conjugate gradients (Polak-Ribiere), Wolfe;
-//   ncg_fr         nonlinear conjugate gradients (Fletcher-Reeves), Wolfe.
+//   ncg_fr         nonlinear conjugate gradients (Fletcher-Reeves), Wolfe;
+//   ncg_armijo     Polak-Ribiere with an Armijo line search (Ceres allows
+//                  Armijo only for NCG and steepest descent, not (L-)BFGS).
+// Results: BENCHMARKS.md.
+
 // GCC 12 reports false -Wmaybe-uninitialized in Eigen's AVX-512 kernels.
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 
@@ -42,7 +48,7 @@
 #include "pina_ceres/util/parallel.h"
 #include "pina_ceres/util/tool_main.h"
 
-DEFINE_string(setups, "lbfgs,lbfgs_scaled", "Comma-separated set-ups.");
+DEFINE_string(setups, "default", "Comma-separated set-ups.");
 DEFINE_string(time_limits, "60", "Comma-separated time budgets (s).");
 DEFINE_int32(repetitions, 3, "Runs per set-up and budget.");
 DEFINE_int32(max_iterations, -1, "Iterations per problem (-1: default).");
@@ -64,7 +70,9 @@ DEFINE_int32(lbfgs_rank, -1, "-1: default.");
 DEFINE_bool(concurrent, true, "PretrainOptions::concurrent_solves.");
 DEFINE_int32(threads, 0, "Threads (0: OpenMP's default).");
 DEFINE_uint64(seed, 1, "Seed of the first repetition (+1 per repetition).");
-DEFINE_string(trace, "", "Appends every iteration (setup, problem, iteration, "
+DEFINE_string(trace,
+              "",
+              "Appends every iteration (setup, problem, iteration, "
               "seconds, cost) of every run to this CSV file.");
 DEFINE_bool(diagnose, false, "Prints where the skinning errors are.");
 DEFINE_bool(body_weights, false, "Print statistics of the body's weights.");
@@ -96,10 +104,9 @@ void ApplySolver(const std::string& name, PretrainSolverOptions* solver) {
     solver->use_approximate_eigenvalue_bfgs_scaling = false;
   } else if (name == "lbfgs_scaled") {
     solver->line_search_direction = ceres::LBFGS;
-  } else if (name == "lbfgs_armijo") {
-    solver->line_search_direction = ceres::LBFGS;
+  } else if (name == "ncg_armijo") {
+    solver->line_search_direction = ceres::NONLINEAR_CONJUGATE_GRADIENT;
     solver->line_search_type = ceres::ARMIJO;
-    solver->use_approximate_eigenvalue_bfgs_scaling = false;
   } else if (name == "bfgs") {
     solver->line_search_direction = ceres::BFGS;
     solver->use_approximate_eigenvalue_bfgs_scaling = false;
@@ -118,6 +125,7 @@ void ApplySolver(const std::string& name, PretrainSolverOptions* solver) {
 
 // "a" (both problems) or "a+b" (skinning a, shape b).
 void ApplySetup(const std::string& name, PretrainOptions* options) {
+  if (name == "default") return;
   const size_t plus = name.find('+');
   ApplySolver(name.substr(0, plus), &options->skinning_solver);
   ApplySolver(plus == std::string::npos ? name : name.substr(plus + 1),
@@ -156,10 +164,13 @@ void PrintBodyWeights(const BodyModel& body) {
     max_weight += w.row(v).maxCoeff();
     one_hot += w.row(v).maxCoeff() > 0.99;
   }
-  printf("body weights: %d vertices, %.2f non-zero bones per vertex, "
-         "mean max weight %.3f, %.1f%% vertices one-hot (> 0.99)\n",
-         static_cast<int>(w.rows()), nonzero / w.rows(), max_weight / w.rows(),
-         100.0 * one_hot / w.rows());
+  printf(
+      "body weights: %d vertices, %.2f non-zero bones per vertex, "
+      "mean max weight %.3f, %.1f%% vertices one-hot (> 0.99)\n",
+      static_cast<int>(w.rows()),
+      nonzero / w.rows(),
+      max_weight / w.rows(),
+      100.0 * one_hot / w.rows());
 }
 
 // Per-point skinning L1 percentiles of `avatar` on held-out surface points,
@@ -180,8 +191,7 @@ void Diagnose(const BodyModel& body, const Avatar& avatar) {
   }
   const SkinningNetwork network(avatar.skinning_options);
   Eigen::MatrixXd weights;
-  network.Weights(avatar.skinning_parameters.data(), points, &weights,
-                  nullptr);
+  network.Weights(avatar.skinning_parameters.data(), points, &weights, nullptr);
   std::vector<double> l1(surface.size());
   std::map<std::pair<int, int>, int> pairs;
   double above[3] = {0, 0, 0};
@@ -201,17 +211,24 @@ void Diagnose(const BodyModel& body, const Avatar& avatar) {
   std::sort(sorted.begin(), sorted.end());
   double sum = 0;
   for (double v : l1) sum += v;
-  printf("skinning L1 mean %.4f, median %.4f, p90 %.4f, p99 %.4f; "
-         "> 0.1: %.1f%%, > 0.5: %.1f%%, > 1: %.1f%%\n",
-         sum / l1.size(), sorted[l1.size() / 2], sorted[l1.size() * 9 / 10],
-         sorted[l1.size() * 99 / 100], 100 * above[0] / l1.size(),
-         100 * above[1] / l1.size(), 100 * above[2] / l1.size());
+  printf(
+      "skinning L1 mean %.4f, median %.4f, p90 %.4f, p99 %.4f; "
+      "> 0.1: %.1f%%, > 0.5: %.1f%%, > 1: %.1f%%\n",
+      sum / l1.size(),
+      sorted[l1.size() / 2],
+      sorted[l1.size() * 9 / 10],
+      sorted[l1.size() * 99 / 100],
+      100 * above[0] / l1.size(),
+      100 * above[1] / l1.size(),
+      100 * above[2] / l1.size());
   std::vector<std::pair<int, std::pair<int, int>>> ranked;
   for (const auto& [pair, count] : pairs) ranked.push_back({count, pair});
   std::sort(ranked.rbegin(), ranked.rend());
   printf("points with L1 > 0.5 by (target bone -> predicted bone):");
   for (size_t i = 0; i < std::min<size_t>(12, ranked.size()); ++i) {
-    printf(" %d->%d: %d", ranked[i].second.first, ranked[i].second.second,
+    printf(" %d->%d: %d",
+           ranked[i].second.first,
+           ranked[i].second.second,
            ranked[i].first);
   }
   printf("\n");
@@ -251,8 +268,10 @@ int Run() {
   } else if (FLAGS_skinning_loss == "kl") {
     base.skinning_loss = PretrainSkinningLoss::kKlDivergence;
   } else {
-    PINA_INPUT_CHECK(FLAGS_skinning_loss.empty(), "--skinning_loss: unknown '",
-                     FLAGS_skinning_loss, "'");
+    PINA_INPUT_CHECK(FLAGS_skinning_loss.empty(),
+                     "--skinning_loss: unknown '",
+                     FLAGS_skinning_loss,
+                     "'");
   }
   if (FLAGS_bone_weight >= 0) base.bone_weight = FLAGS_bone_weight;
   if (FLAGS_bone_points_per_bone >= 0)
@@ -261,9 +280,10 @@ int Run() {
     base.skinning_time_fraction = FLAGS_skinning_time_fraction;
   base.concurrent_solves = FLAGS_concurrent;
 
-  printf("setup,time_limit,repetition,wall_s,sdf_rms_mm,skinning_l1,"
-         "skin_iters,skin_evals,skin_s,shape_iters,shape_evals,shape_s,"
-         "shape_eval_s,skin_cost,shape_cost,cpu_s\n");
+  printf(
+      "setup,time_limit,repetition,wall_s,sdf_rms_mm,skinning_l1,"
+      "skin_iters,skin_evals,skin_s,shape_iters,shape_evals,shape_s,"
+      "shape_eval_s,skin_cost,shape_cost,cpu_s\n");
   struct Cell {
     std::vector<double> sdf, l1, wall, shape_iters, skin_iters;
   };
@@ -290,23 +310,40 @@ int Run() {
           FILE* trace = fopen(FLAGS_trace.c_str(), "a");
           PINA_INPUT_CHECK(trace != nullptr, FLAGS_trace, ": cannot write");
           for (const PretrainIteration& row : result.iterations) {
-            fprintf(trace, "%s,%g,%d,%s,%d,%.3f,%.6g,%.4g\n", setup.c_str(),
-                    limit, rep, row.problem.c_str(), row.iteration,
-                    row.seconds, row.cost, row.gradient_norm);
+            fprintf(trace,
+                    "%s,%g,%d,%s,%d,%.3f,%.6g,%.4g\n",
+                    setup.c_str(),
+                    limit,
+                    rep,
+                    row.problem.c_str(),
+                    row.iteration,
+                    row.seconds,
+                    row.cost,
+                    row.gradient_norm);
           }
           fclose(trace);
         }
         const PretrainSolveStats& skin = result.solves[0];
         const PretrainSolveStats& shape = result.solves[1];
-        printf("%s,%g,%d,%.1f,%.3f,%.4f,%d,%d,%.1f,%d,%d,%.1f,%.1f,%.4g,%.4g,%.1f\n",
-               setup.c_str(), limit, rep, wall,
-               1000 * result.final_errors.near_surface_sdf_rms,
-               result.final_errors.skinning_l1, skin.iterations,
-               skin.cost_evaluations + skin.gradient_evaluations, skin.seconds,
-               shape.iterations,
-               shape.cost_evaluations + shape.gradient_evaluations,
-               shape.seconds, shape.evaluation_seconds, skin.final_cost,
-               shape.final_cost, cpu);
+        printf(
+            "%s,%g,%d,%.1f,%.3f,%.4f,%d,%d,%.1f,%d,%d,%.1f,%.1f,%.4g,%.4g,%."
+            "1f\n",
+            setup.c_str(),
+            limit,
+            rep,
+            wall,
+            1000 * result.final_errors.near_surface_sdf_rms,
+            result.final_errors.skinning_l1,
+            skin.iterations,
+            skin.cost_evaluations + skin.gradient_evaluations,
+            skin.seconds,
+            shape.iterations,
+            shape.cost_evaluations + shape.gradient_evaluations,
+            shape.seconds,
+            shape.evaluation_seconds,
+            skin.final_cost,
+            shape.final_cost,
+            cpu);
         fflush(stdout);
         Cell& cell = cells[{setup, limit}];
         cell.sdf.push_back(1000 * result.final_errors.near_surface_sdf_rms);
@@ -317,16 +354,25 @@ int Run() {
       }
     }
   }
-  printf("\n| set-up | budget (s) | wall (s) min / median | SDF RMS (mm) min / "
-         "median | skinning L1 min / median | iterations skinning / shape "
-         "(median) |\n|---|---|---|---|---|---|\n");
+  printf(
+      "\n| set-up | budget (s) | wall (s) min / median | SDF RMS (mm) min / "
+      "median | skinning L1 min / median | iterations skinning / shape "
+      "(median) |\n|---|---|---|---|---|---|\n");
   for (const auto& key : order) {
     const Cell& c = cells[key];
-    printf("| %s | %g | %.1f / %.1f | %.2f / %.2f | %.3f / %.3f | %.0f / %.0f "
-           "|\n",
-           key.first.c_str(), key.second, Min(c.wall), Median(c.wall),
-           Min(c.sdf), Median(c.sdf), Min(c.l1), Median(c.l1),
-           Median(c.skin_iters), Median(c.shape_iters));
+    printf(
+        "| %s | %g | %.1f / %.1f | %.2f / %.2f | %.3f / %.3f | %.0f / %.0f "
+        "|\n",
+        key.first.c_str(),
+        key.second,
+        Min(c.wall),
+        Median(c.wall),
+        Min(c.sdf),
+        Median(c.sdf),
+        Min(c.l1),
+        Median(c.l1),
+        Median(c.skin_iters),
+        Median(c.shape_iters));
   }
   return 0;
 }
@@ -339,7 +385,8 @@ int main(int argc, char** argv) {
   // heap instead of returning them to the kernel after every evaluation.
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  return pina::RunTool(argc, argv,
+  return pina::RunTool(argc,
+                       argv,
                        "Stage-1 pretraining errors against the wall clock.\n"
                        "  pretrain_bench --setups=lbfgs,lbfgs_scaled "
                        "--time_limits=20,60",

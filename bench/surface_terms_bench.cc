@@ -1,23 +1,23 @@
 // Cost and Jacobian evaluation of PINA's on-surface SDF residuals (the heart of
-// the per-frame loss) for 10,000 observed points, through the three paths a
-// user meets:
+// the per-frame loss) for 10,000 observed points, through the paths a user
+// meets:
 //
-//   Residuals          OnSurfaceSdfTerm::Evaluate: search + minimum-SDF choice
-//   + SDF. TrainingVjp        the training path: residuals and one VJP into all
-//   four blocks
-//                      (shape weights, skinning weights, pose, translation).
-//   CeresPoseJacobians ResidualTermCache with the networks constant (tracking a
-//   pose
-//                      in one's own ceres::Problem): residuals + 10,000 x 75
-//                      rows.
-//   CeresAllJacobians  the same with every block variable (per-sample rows from
-//                      unit-weight VJPs): measured on 200 points, as its memory
-//                      is points x (shape + skinning weights) doubles.
+// - Residuals: OnSurfaceSdfTerm::Evaluate (search, minimum-SDF choice, SDF);
+//   argument 1 searches on a grid sampled from the skinning network
+//   (DeformedAvatarModel::search_grid) instead of the network itself.
+// - TrainingVjp: the training path, residuals and one VJP into all four
+//   blocks (shape weights, skinning weights, pose, translation).
+// - CeresPoseJacobians: ResidualTermCache with the networks constant (tracking
+//   a pose in one's own ceres::Problem), residuals and 10,000 x 75 rows;
+//   argument as for Residuals.
+// - CeresAllJacobians: every block variable (per-sample rows from unit-weight
+//   VJPs), on 200 points, as its memory is points x (shape + skinning weights)
+//   doubles.
 //
 // Networks: ShapeNetworkOptions() and SkinningNetworkOptions() defaults; the
 // skinning network is fitted to the default body's weights first (L-BFGS, 150
 // iterations) so that the roots exist. Points: canonical body-surface samples
-// skinned to a walking pose.
+// skinned to a walking pose. Candidates leaving the canonical box are dropped.
 //
 //   surface_terms_bench --benchmark_counters_tabular=true
 #include <benchmark/benchmark.h>
@@ -29,6 +29,7 @@
 #include <memory>
 #include <vector>
 
+#include "bench/fitted_skinning.h"
 #include "cost_functions/canonical_terms.h"
 #include "cost_functions/deformed_sdf_terms.h"
 #include "cost_functions/residual_term_cost_function.h"
@@ -60,34 +61,13 @@ struct Scene {
   Eigen::Vector3d translation{0.0, 0.0, 2.5};
   Eigen::Matrix3Xd deformed;
   DeformedAvatarModel model;
+  // The same with the search on a grid sampled from the skinning network.
+  DeformedAvatarModel grid_model;
 
   Scene() {
     const TriangleMesh mesh =
         CanonicalBodyMesh(body, Eigen::VectorXd(), DaPose());
-    const SurfaceSamples fit = SampleSurface(mesh, 2000, 1);
-    Eigen::Matrix3Xd fit_points(3, fit.size());
-    Eigen::MatrixXd fit_weights = Eigen::MatrixXd::Zero(kNumJoints, fit.size());
-    for (int s = 0; s < fit.size(); ++s) {
-      fit_points.col(s) = fit.points[s];
-      for (int corner = 0; corner < 3; ++corner) {
-        fit_weights.col(s) +=
-            fit.barycentrics[s][corner] *
-            body.skinning_weights.row(mesh.faces[fit.faces[s]][corner])
-                .transpose();
-      }
-    }
-    skinning_parameters.resize(skinning.num_parameters());
-    skinning.Initialize(1, skinning_parameters.data());
-    const SkinningWeightTerm term(&skinning, fit_points, fit_weights, 1.0);
-    auto* objective = new TermObjective({skinning.num_parameters()});
-    objective->AddTerm("skinning", &term, {0});
-    const ceres::GradientProblem problem(objective);
-    ceres::GradientProblemSolver::Options options;
-    options.max_num_iterations = 150;
-    options.logging_type = ceres::SILENT;
-    ceres::GradientProblemSolver::Summary summary;
-    ceres::Solve(options, problem, skinning_parameters.data(), &summary);
-
+    skinning_parameters = FitSkinningNetworkToBody(body, skinning);
     shape_parameters.resize(shape.num_parameters());
     shape.InitializeGeometric(0.5, 2, shape_parameters.data());
     pose = MakeProceduralMotion("walk", 10).poses[3];
@@ -101,6 +81,17 @@ struct Scene {
     model.shape = &shape;
     model.skinning = &skinning;
     model.skeleton = &skeleton;
+    // Candidates leaving the canonical body box x 1.2 are dropped (the
+    // recommended setting).
+    Eigen::MatrixXd canonical_vertices(mesh.num_vertices(), 3);
+    for (int v = 0; v < mesh.num_vertices(); ++v) {
+      canonical_vertices.row(v) = mesh.vertices[v].transpose();
+    }
+    model.search.canonical_box = ScaledBoundingBox(canonical_vertices, 1.2);
+    grid_model = model;
+    grid_model.search_grid =
+        std::make_shared<NetworkSkinningGridCache>(model.search.canonical_box);
+    grid_model.newton_steps = 4;
   }
 
   std::vector<double*> Blocks() {
@@ -116,9 +107,11 @@ Scene& GetScene() {
   return *scene;
 }
 
+// Argument: 1 = search on the grid sampled from the network.
 void BM_Residuals(benchmark::State& state) {
   Scene& scene = GetScene();
-  const OnSurfaceSdfTerm term(scene.model, scene.deformed, 1.0);
+  const OnSurfaceSdfTerm term(
+      state.range(0) ? scene.grid_model : scene.model, scene.deformed, 1.0);
   std::vector<double> residuals(term.num_samples());
   const std::vector<double*> blocks = scene.Blocks();
   for (auto _ : state) {
@@ -159,10 +152,12 @@ void BM_TrainingVjp(benchmark::State& state) {
 
 void CeresJacobians(benchmark::State& state,
                     int num_points,
-                    bool networks_constant) {
+                    bool networks_constant,
+                    bool grid_search = false) {
   Scene& scene = GetScene();
-  const OnSurfaceSdfTerm term(
-      scene.model, scene.deformed.leftCols(num_points), 1.0);
+  const OnSurfaceSdfTerm term(grid_search ? scene.grid_model : scene.model,
+                              scene.deformed.leftCols(num_points),
+                              1.0);
   ResidualTermCache cache;
   ceres::Problem::Options options;
   options.evaluation_callback = &cache;
@@ -194,15 +189,23 @@ void CeresJacobians(benchmark::State& state,
 }
 
 void BM_CeresPoseJacobians(benchmark::State& state) {
-  CeresJacobians(state, 10000, true);
+  CeresJacobians(state, 10000, true, state.range(0) != 0);
 }
 void BM_CeresAllJacobians(benchmark::State& state) {
   CeresJacobians(state, 200, false);
 }
 
-BENCHMARK(BM_Residuals)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Residuals)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_TrainingVjp)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_CeresPoseJacobians)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_CeresPoseJacobians)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_CeresAllJacobians)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()

@@ -99,13 +99,26 @@ struct Roots {
 
 Roots FindRoots(const DeformedAvatarModel& model,
                 const double* shape_parameters,
-                const SkinningField& field,
+                const NetworkSkinningField& field,
                 const Frame& frame,
                 const Eigen::Matrix3Xd& deformed) {
   if (deformed.cols() == 0) return Roots();
   const FieldSkinning skinning(field, frame.bones);
-  const Correspondences correspondences =
-      SearchCorrespondences(skinning, deformed, model.search);
+  Correspondences correspondences;
+  if (model.search_grid != nullptr) {
+    const std::shared_ptr<const SkinningWeightGrid> grid =
+        model.search_grid->Get(*model.skinning, field.parameters());
+    CorrespondenceOptions search = model.search;
+    // The grid only extrapolates outside its box: iterates leaving it are
+    // dropped rather than converging to spurious roots there.
+    if (search.canonical_box.isEmpty()) {
+      search.canonical_box = model.search_grid->box();
+    }
+    correspondences = SearchCorrespondences(
+        BlendedGridSkinning(*grid, frame.bones), deformed, search);
+  } else {
+    correspondences = SearchCorrespondences(skinning, deformed, model.search);
+  }
   // One shape pass over every valid candidate of the range.
   const CandidateSelection selection = SelectMinimumSdf(
       correspondences,

@@ -30,12 +30,14 @@
 
 #include <Eigen/Core>
 #include <atomic>
+#include <memory>
 #include <utility>
 #include <vector>
 
 #include "cost_functions/residual_term.h"
 #include "pina_ceres/deform/canonical_skeleton.h"
 #include "pina_ceres/deform/correspondence_search.h"
+#include "pina_ceres/deform/network_skinning_field.h"
 #include "pina_ceres/field/shape_network.h"
 #include "pina_ceres/field/skinning_network.h"
 
@@ -56,6 +58,14 @@ struct DeformedAvatarModel {
   // after the steps is not below the tolerance, or whose dF/dx_c is singular,
   // counts as no root.
   int newton_steps = 2;
+  // When set, Broyden runs on this cache's voxel grid of the skinning network
+  // (resampled when the skinning weights change) and the Newton steps above on
+  // the network: the roots and derivatives are still the network's, the
+  // search is ~an order of magnitude faster (BENCHMARKS.md). Use 4 Newton
+  // steps with it: a grid root is only within millimetres of the network's.
+  // Copies of the model share it. Roots outside its box are not found (it
+  // is the search's canonical_box unless that is set).
+  std::shared_ptr<const NetworkSkinningGridCache> search_grid;
 };
 
 // CHECKs that the networks and the skeleton are set and the skinning network

@@ -19,6 +19,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdlib>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -68,6 +69,11 @@ DEFINE_int32(max_points, 2000, "Depth points used at most (evenly spread).");
 DEFINE_double(loss_scale,
               0.01,
               "SoftLOne loss scale (m): PINA's L1 beyond it, quadratic below.");
+DEFINE_bool(search_grid,
+            true,
+            "Search correspondences on a voxel grid sampled from the skinning "
+            "network, then Newton-refine them on the network (the roots and "
+            "derivatives stay the network's; ~10x faster).");
 DEFINE_int32(max_iterations, 50, "Levenberg-Marquardt iterations at most.");
 // Shared with the sequence tools (defined in pina_ceres/data).
 DECLARE_string(intrinsics);
@@ -181,6 +187,12 @@ int Run() {
   const Eigen::Vector3d margin = Eigen::Vector3d::Constant(0.1);
   model.search.canonical_box =
       Eigen::AlignedBox3d(box_min - margin, box_max + margin);
+  if (FLAGS_search_grid) {
+    // The networks are constant here, so the grid is sampled once.
+    model.search_grid =
+        std::make_shared<NetworkSkinningGridCache>(model.search.canonical_box);
+    model.newton_steps = 4;
+  }
   const OnSurfaceSdfTerm on_surface(model, points, /*weight=*/1.0);
 
   // The embedding. A ResidualTermCache evaluates all samples of the term in

@@ -46,6 +46,13 @@ DEFINE_int32(shape_skip_layer,
 DEFINE_int32(num_frequencies,
              6,
              "Positional-encoding frequencies of the shape network.");
+DEFINE_bool(pose_conditioning,
+            true,
+            "Condition the shape network on the 69 body-pose values (PINA). "
+            "Stage 1 sees only the canonical pose, so a pose-conditioned "
+            "network's shape at other poses is arbitrary until stage 2 trains "
+            "it on frames; turn it off for an avatar that is only used to "
+            "track poses (examples/track_pose).");
 DEFINE_string(skinning_widths,
               "64,64,64",
               "Hidden widths of the skinning network.");
@@ -58,12 +65,21 @@ DEFINE_int32(num_near_surface_points, 4000, "Near-surface SDF samples.");
 DEFINE_int32(num_uniform_points,
              1000,
              "Uniform SDF samples in the padded body box.");
-DEFINE_string(solver,
+// Solvers by measurement (BENCHMARKS.md; 60 s, 3 runs, median): L-BFGS with
+// the s'y/y'y initial Hessian scaling reached a skinning L1 of 0.013 (0.019
+// without), L-BFGS without it 1.47 mm SDF RMS (1.56 mm with); nonlinear
+// conjugate gradients 0.059 and 3.9 mm.
+DEFINE_string(skinning_solver,
+              "lbfgs_scaled",
+              "Ceres line-search minimiser of the skinning network: lbfgs "
+              "(L-BFGS, Wolfe line search, identity initial Hessian), "
+              "lbfgs_scaled (the same with the s'y/y'y initial Hessian "
+              "scaling) or ncg (nonlinear conjugate gradients, "
+              "Polak-Ribiere).");
+DEFINE_string(shape_solver,
               "lbfgs",
-              "Ceres line-search minimiser of both networks: lbfgs (L-BFGS, "
-              "Wolfe line search), lbfgs_scaled (the same with the s'y/y'y "
-              "initial Hessian scaling), lbfgs_armijo (Armijo line search) or "
-              "ncg (nonlinear conjugate gradients, Polak-Ribiere).");
+              "Ceres line-search minimiser of the shape network (as "
+              "--skinning_solver).");
 DEFINE_bool(concurrent_solves,
             true,
             "Train the two networks at the same time, one thread each (with "
@@ -113,24 +129,24 @@ std::vector<int> ParseWidths(const std::string& flag, const std::string& text) {
   return widths;
 }
 
-PretrainSolverOptions ParseSolver(const std::string& name) {
+PretrainSolverOptions ParseSolver(const std::string& flag,
+                                  const std::string& name) {
   PretrainSolverOptions solver;
   if (name == "lbfgs") {
     solver.line_search_direction = ceres::LBFGS;
   } else if (name == "lbfgs_scaled") {
     solver.line_search_direction = ceres::LBFGS;
     solver.use_approximate_eigenvalue_bfgs_scaling = true;
-  } else if (name == "lbfgs_armijo") {
-    solver.line_search_direction = ceres::LBFGS;
-    solver.line_search_type = ceres::ARMIJO;
   } else if (name == "ncg") {
     solver.line_search_direction = ceres::NONLINEAR_CONJUGATE_GRADIENT;
     solver.nonlinear_conjugate_gradient_type = ceres::POLAK_RIBIERE;
   } else {
     PINA_INPUT_CHECK(false,
-                     "--solver: '",
+                     "--",
+                     flag,
+                     ": '",
                      name,
-                     "' is none of lbfgs, lbfgs_scaled, lbfgs_armijo, ncg");
+                     "' is none of lbfgs, lbfgs_scaled, ncg");
   }
   return solver;
 }
@@ -171,6 +187,7 @@ int Run() {
   PINA_INPUT_CHECK(FLAGS_num_frequencies >= 0 && FLAGS_num_frequencies <= 12,
                    "--num_frequencies must be in 0..12");
   avatar.shape_options.num_frequencies = FLAGS_num_frequencies;
+  avatar.shape_options.pose_conditioning = FLAGS_pose_conditioning;
   avatar.skinning_options.hidden_widths =
       ParseWidths("skinning_widths", FLAGS_skinning_widths);
 
@@ -180,7 +197,9 @@ int Run() {
   options.num_near_surface_points = FLAGS_num_near_surface_points;
   options.num_uniform_points = FLAGS_num_uniform_points;
   options.seed = FLAGS_seed;
-  options.skinning_solver = options.shape_solver = ParseSolver(FLAGS_solver);
+  options.skinning_solver =
+      ParseSolver("skinning_solver", FLAGS_skinning_solver);
+  options.shape_solver = ParseSolver("shape_solver", FLAGS_shape_solver);
   options.concurrent_solves = FLAGS_concurrent_solves;
 
   CreateDirectories(output_dir);
@@ -217,16 +236,17 @@ int Run() {
                                  box_min - padding,
                                  box_max + padding,
                                  FLAGS_mesh_resolution));
-  WriteFileAtomically(
-      JoinPath(output_dir, "losses.csv"), [&](const std::string& temp) {
-        std::ofstream csv(temp);
-        csv << "stage,iteration,seconds,loss,gradient_norm\n";
-        for (const PretrainIteration& row : result.iterations) {
-          csv << "pretrain_" << row.problem << ',' << row.iteration << ',' << row.seconds << ','
-              << row.cost << ',' << row.gradient_norm << '\n';
-        }
-        PINA_INPUT_CHECK(csv.good(), temp, ": cannot write");
-      });
+  WriteFileAtomically(JoinPath(output_dir, "losses.csv"),
+                      [&](const std::string& temp) {
+                        std::ofstream csv(temp);
+                        csv << "stage,iteration,seconds,loss,gradient_norm\n";
+                        for (const PretrainIteration& row : result.iterations) {
+                          csv << "pretrain_" << row.problem << ','
+                              << row.iteration << ',' << row.seconds << ','
+                              << row.cost << ',' << row.gradient_norm << '\n';
+                        }
+                        PINA_INPUT_CHECK(csv.good(), temp, ": cannot write");
+                      });
   LOG(INFO) << "wrote " << JoinPath(output_dir, "pretrained.avatar")
             << " and canonical.ply";
   return 0;

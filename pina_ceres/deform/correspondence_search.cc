@@ -496,7 +496,33 @@ void RefineCorrespondences(const ForwardSkinning& skinning,
   const int k = result.num_starts();
   std::vector<int64_t> selected;
   for (int64_t c = 0; c < static_cast<int64_t>(result.status.size()); ++c) {
-    if (result.status[c] != CandidateStatus::kDiverged) selected.push_back(c);
+    if (result.status[c] == CandidateStatus::kConverged ||
+        result.status[c] == CandidateStatus::kNotConverged) {
+      selected.push_back(c);
+    }
+  }
+  // A duplicate is not refined (that would only find its root again): it
+  // takes the refined result of the nearest converged candidate of its point.
+  std::vector<std::pair<int64_t, int64_t>> duplicate_of;
+  for (int64_t point = 0; point < result.num_points; ++point) {
+    for (int s = 0; s < k; ++s) {
+      const int64_t d = result.index(point, s);
+      if (result.status[d] != CandidateStatus::kDuplicate) continue;
+      int64_t nearest = -1;
+      double nearest_distance = std::numeric_limits<double>::infinity();
+      for (int r = 0; r < k; ++r) {
+        const int64_t c = result.index(point, r);
+        if (result.status[c] != CandidateStatus::kConverged) continue;
+        const double distance =
+            (result.canonical.col(c) - result.canonical.col(d)).norm();
+        if (distance < nearest_distance) {
+          nearest = c;
+          nearest_distance = distance;
+        }
+      }
+      CHECK_GE(nearest, 0) << "a duplicate without a converged candidate";
+      duplicate_of.emplace_back(d, nearest);
+    }
   }
   const int64_t num_selected = static_cast<int64_t>(selected.size());
   const int64_t chunk_size = std::max<int64_t>(options.chunk_size * k, 1);
@@ -533,6 +559,11 @@ void RefineCorrespondences(const ForwardSkinning& skinning,
                              : CandidateStatus::kNotConverged;
     }
   });
+  for (const auto& [duplicate, original] : duplicate_of) {
+    result.canonical.col(duplicate) = result.canonical.col(original);
+    result.residual_norm[duplicate] = result.residual_norm[original];
+    result.status[duplicate] = result.status[original];
+  }
   ParallelFor(0, result.num_points, [&](int64_t point) {
     MarkDuplicates(point, options.duplicate_distance, &result);
   });

@@ -108,7 +108,8 @@ Correspondences SearchCorrespondences(
 // Newton steps with the exact Jacobian of `skinning` on every converged or
 // not-converged candidate (e.g. the roots of a grid search refined on the
 // network's own field), then residuals, statuses and duplicates updated with
-// `options`' tolerances.
+// `options`' tolerances. A duplicate takes the result of the nearest converged
+// candidate of its point (refining it would only find that root again).
 void RefineCorrespondences(const ForwardSkinning& skinning,
                            const Eigen::Matrix3Xd& deformed,
                            int newton_steps,

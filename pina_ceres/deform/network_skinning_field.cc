@@ -2,6 +2,10 @@
 
 #include <glog/logging.h>
 
+#include <algorithm>
+
+#include "pina_ceres/util/error.h"
+
 namespace pina {
 
 NetworkSkinningField::NetworkSkinningField(const SkinningNetwork& network,
@@ -33,6 +37,36 @@ void NetworkSkinningField::Evaluate(
   Eigen::MatrixXd jacobians;
   network_.WeightsAndJacobians(parameters_, x, weights, &jacobians, &workspace);
   NetworkJacobiansToFieldGradients(jacobians, gradients);
+}
+
+NetworkSkinningGridCache::NetworkSkinningGridCache(
+    const Eigen::AlignedBox3d& box, const Eigen::Vector3i& dims)
+    : box_(box), dims_(dims) {
+  PINA_INPUT_CHECK(!box.isEmpty(), "skinning search grid: empty box");
+  PINA_INPUT_CHECK((dims.array() >= 2).all(),
+                   "skinning search grid: need >= 2 nodes per axis, got ",
+                   dims.transpose());
+}
+
+std::shared_ptr<const SkinningWeightGrid> NetworkSkinningGridCache::Get(
+    const SkinningNetwork& network, const double* parameters) const {
+  const int n = network.num_parameters();
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (grid_ != nullptr && static_cast<int>(parameters_.size()) == n &&
+      std::equal(parameters, parameters + n, parameters_.begin())) {
+    return grid_;
+  }
+  const NetworkSkinningField field(network, parameters);
+  grid_ = std::make_shared<const SkinningWeightGrid>(
+      SkinningWeightGrid::Sample(field, box_, dims_));
+  parameters_.assign(parameters, parameters + n);
+  ++num_samplings_;
+  return grid_;
+}
+
+int NetworkSkinningGridCache::num_samplings() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return num_samplings_;
 }
 
 void NetworkJacobiansToFieldGradients(const Eigen::MatrixXd& jacobians,

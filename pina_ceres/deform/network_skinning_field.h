@@ -5,6 +5,10 @@
 #define PINA_CERES_DEFORM_NETWORK_SKINNING_FIELD_H_
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <memory>
+#include <mutex>
+#include <vector>
 
 #include "pina_ceres/deform/skinning_field.h"
 #include "pina_ceres/field/skinning_network.h"
@@ -31,6 +35,39 @@ class NetworkSkinningField : public SkinningField {
  private:
   const SkinningNetwork& network_;
   const double* parameters_;
+};
+
+// A voxel grid of the skinning network's weights (Fast-SNARF), resampled
+// whenever the network's parameters change: the correspondence search runs on
+// it (a trilinear lookup instead of a network pass per Broyden iteration) and
+// the roots are then Newton-refined on the network itself, so the results are
+// roots of the network's field with its exact derivatives. Shared by the terms
+// of one avatar (DeformedAvatarModel::search_grid); thread safe.
+class NetworkSkinningGridCache {
+ public:
+  // `box`: the canonical region searched (e.g. the canonical body box with a
+  // margin; nothing outside it is found), non-empty; `dims` >= 2 per axis.
+  explicit NetworkSkinningGridCache(
+      const Eigen::AlignedBox3d& box,
+      const Eigen::Vector3i& dims = SkinningWeightGrid::DefaultDims());
+
+  // The grid of `network` at `parameters`: the cached one when the parameter
+  // values are those of the last call, else freshly sampled.
+  std::shared_ptr<const SkinningWeightGrid> Get(const SkinningNetwork& network,
+                                                const double* parameters) const;
+
+  const Eigen::AlignedBox3d& box() const { return box_; }
+  const Eigen::Vector3i& dims() const { return dims_; }
+  // Times the grid was (re)sampled.
+  int num_samplings() const;
+
+ private:
+  Eigen::AlignedBox3d box_;
+  Eigen::Vector3i dims_;
+  mutable std::mutex mutex_;
+  mutable std::vector<double> parameters_;
+  mutable std::shared_ptr<const SkinningWeightGrid> grid_;
+  mutable int num_samplings_ = 0;
 };
 
 // The network's Jacobians (num_bones x 3N, dw/dx_c of point n in columns

@@ -3,9 +3,12 @@
 // iterations of SkinningWeightTerm through TermObjective, hence this test lives
 // in fit/), at deformed points made by forward-skinning canonical body-surface
 // points with a modest pose: the roots are found, every block's Jacobian
-// matches central differences, and batched ranges equal single samples.
+// matches central differences, batched ranges equal single samples, the
+// training path (TermObjective) equals a ceres::Problem of the same terms, and
+// the search on a grid sampled from the network finds the network's roots.
 #include "cost_functions/deformed_sdf_terms.h"
 
+#include <ceres/ceres.h>
 #include <ceres/gradient_problem.h>
 #include <ceres/gradient_problem_solver.h>
 #include <gtest/gtest.h>
@@ -322,6 +325,144 @@ TEST(DeformedSdfTermsOnFittedSkinning, BatchedRangeMatchesSingleSamples) {
           << "block " << b;
     }
   }
+}
+
+// The training path (TermObjective, batched VJPs) and a ceres::Problem of
+// per-sample ResidualTermCostFunctions with the same losses agree in cost and
+// gradient over all four blocks, for the three deformed terms together.
+TEST(DeformedSdfTermsOnFittedSkinning, TrainingPathEqualsCeresProblem) {
+  Scene& scene = GetScene();
+  const OnSurfaceSdfTerm on_surface(scene.model, scene.deformed, 1.0);
+  const OffSurfaceSdfTerm off_surface(
+      scene.model, scene.deformed, RandomMatrix(kNumPoints, 1, 0.05, 7), 0.5);
+  const SurfaceNormalTerm normal(
+      scene.model, scene.deformed, scene.normals, 0.3);
+  const std::vector<int>& sizes = on_surface.parameter_block_sizes();
+  TermObjective objective(sizes);
+  const ceres::SoftLOneLoss soft_l1(0.01);
+  objective.AddTerm("on_surface", &on_surface, {0, 1, 2, 3}, &soft_l1);
+  objective.AddTerm("off_surface", &off_surface, {0, 1, 2, 3});
+  objective.AddTerm("normal", &normal, {0, 1, 2, 3});
+
+  const std::vector<double*> scene_blocks = scene.Blocks();
+  std::vector<double> x;
+  for (int b = 0; b < 4; ++b) {
+    x.insert(x.end(), scene_blocks[b], scene_blocks[b] + sizes[b]);
+  }
+  ASSERT_EQ(static_cast<int>(x.size()), objective.NumParameters());
+  double cost = 0.0;
+  Eigen::VectorXd gradient(x.size());
+  ASSERT_TRUE(objective.Evaluate(x.data(), &cost, gradient.data()));
+
+  std::vector<double*> blocks;
+  for (int b = 0; b < 4; ++b)
+    blocks.push_back(x.data() + objective.block_offset(b));
+  ceres::Problem::Options options;
+  options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(options);
+  for (int s = 0; s < kNumPoints; ++s) {
+    problem.AddResidualBlock(new ResidualTermCostFunction(&on_surface, s),
+                             const_cast<ceres::SoftLOneLoss*>(&soft_l1),
+                             blocks);
+    problem.AddResidualBlock(
+        new ResidualTermCostFunction(&off_surface, s), nullptr, blocks);
+    problem.AddResidualBlock(
+        new ResidualTermCostFunction(&normal, s), nullptr, blocks);
+  }
+  double problem_cost = 0.0;
+  std::vector<double> problem_gradient;
+  ceres::Problem::EvaluateOptions evaluate_options;
+  evaluate_options.parameter_blocks = blocks;  // The objective's order.
+  ASSERT_TRUE(problem.Evaluate(
+      evaluate_options, &problem_cost, nullptr, &problem_gradient, nullptr));
+  ASSERT_EQ(problem_gradient.size(), x.size());
+  EXPECT_GT(cost, 0.0);
+  EXPECT_NEAR(cost, problem_cost, 1e-9 * problem_cost);
+  const Eigen::Map<const Eigen::VectorXd> expected(problem_gradient.data(),
+                                                   problem_gradient.size());
+  for (int b = 0; b < 4; ++b) {
+    const auto block = gradient.segment(objective.block_offset(b), sizes[b]);
+    const auto expected_block =
+        expected.segment(objective.block_offset(b), sizes[b]);
+    EXPECT_GT(expected_block.norm(), 0.0) << "block " << b;
+    EXPECT_LT((block - expected_block).norm(), 1e-9 * expected.norm())
+        << "block " << b;
+  }
+}
+
+// Broyden on a voxel grid sampled from the network, then Newton on the
+// network, finds the network's own roots: the same residuals and the same
+// VJP as the search on the network, for the points both find; the grid is
+// sampled once per skinning-parameter vector.
+TEST(DeformedSdfTermsOnFittedSkinning, GridSearchFindsTheNetworkRoots) {
+  Scene& scene = GetScene();
+  DeformedAvatarModel grid_model = scene.model;
+  auto cache = std::make_shared<NetworkSkinningGridCache>(
+      scene.model.search.canonical_box);
+  grid_model.search_grid = cache;
+  grid_model.newton_steps = 4;
+  const OnSurfaceSdfTerm network_term(scene.model, scene.deformed, 1.0);
+  const OnSurfaceSdfTerm grid_term(grid_model, scene.deformed, 1.0);
+  std::vector<double*> blocks = scene.Blocks();
+  Eigen::VectorXd network_r(kNumPoints), grid_r(kNumPoints);
+  ASSERT_TRUE(network_term.Evaluate(
+      blocks.data(), 0, kNumPoints, network_r.data(), nullptr, nullptr));
+  ASSERT_TRUE(grid_term.Evaluate(
+      blocks.data(), 0, kNumPoints, grid_r.data(), nullptr, nullptr));
+  EXPECT_EQ(cache->num_samplings(), 1);
+  printf("without root: network search %d, grid search %d of %d\n",
+         network_term.num_without_root(),
+         grid_term.num_without_root(),
+         kNumPoints);
+  EXPECT_LE(grid_term.num_without_root(), kNumPoints / 10);
+  // Points whose residuals agree (the same root chosen), weighted 1 below.
+  Eigen::VectorXd weights = Eigen::VectorXd::Zero(kNumPoints);
+  int both = 0, same = 0;
+  for (int k = 0; k < kNumPoints; ++k) {
+    if (network_r[k] == 0.0 || grid_r[k] == 0.0) continue;
+    ++both;
+    if (std::abs(network_r[k] - grid_r[k]) < 1e-9) {
+      ++same;
+      weights[k] = 1.0;
+    }
+  }
+  printf("%d of %d points with both roots have the same root\n", same, both);
+  EXPECT_GE(same, both * 9 / 10);
+  const std::vector<int>& sizes = network_term.parameter_block_sizes();
+  std::vector<Eigen::VectorXd> network_g, grid_g;
+  std::vector<double*> network_p, grid_p;
+  for (int size : sizes) {
+    network_g.push_back(Eigen::VectorXd::Zero(size));
+    grid_g.push_back(Eigen::VectorXd::Zero(size));
+  }
+  for (int b = 0; b < 4; ++b) {
+    network_p.push_back(network_g[b].data());
+    grid_p.push_back(grid_g[b].data());
+  }
+  ASSERT_TRUE(network_term.Evaluate(blocks.data(),
+                                    0,
+                                    kNumPoints,
+                                    network_r.data(),
+                                    weights.data(),
+                                    network_p.data()));
+  ASSERT_TRUE(grid_term.Evaluate(blocks.data(),
+                                 0,
+                                 kNumPoints,
+                                 grid_r.data(),
+                                 weights.data(),
+                                 grid_p.data()));
+  EXPECT_EQ(cache->num_samplings(), 1);  // Same parameters: no resampling.
+  for (int b = 0; b < 4; ++b) {
+    EXPECT_GT(network_g[b].norm(), 0.0) << "block " << b;
+    EXPECT_LT(RelativeError(grid_g[b], network_g[b]), 1e-7) << "block " << b;
+  }
+  // New skinning weights: the grid follows.
+  std::vector<double> moved = scene.skinning_parameters;
+  moved[0] += 1e-3;
+  blocks[1] = moved.data();
+  ASSERT_TRUE(grid_term.Evaluate(
+      blocks.data(), 0, kNumPoints, grid_r.data(), nullptr, nullptr));
+  EXPECT_EQ(cache->num_samplings(), 2);
 }
 
 }  // namespace

@@ -400,19 +400,19 @@ PretrainResult PretrainAvatar(
       SampleWeights(canonical, skinning_surface);
   std::unique_ptr<ResidualTerm> skinning_term, bone_term;
   if (options.skinning_loss == PretrainSkinningLoss::kKlDivergence) {
-    skinning_term = std::make_unique<SkinningKlTerm>(
-        &skinning,
-        ToMatrix(skinning_surface.points),
-        skinning_targets,
-        options.skinning_weight);
+    skinning_term =
+        std::make_unique<SkinningKlTerm>(&skinning,
+                                         ToMatrix(skinning_surface.points),
+                                         skinning_targets,
+                                         options.skinning_weight);
     bone_term = std::make_unique<SkinningKlTerm>(
         &skinning, bone_points, bone_weights, options.bone_weight);
   } else {
-    skinning_term = std::make_unique<SkinningWeightTerm>(
-        &skinning,
-        ToMatrix(skinning_surface.points),
-        skinning_targets,
-        options.skinning_weight);
+    skinning_term =
+        std::make_unique<SkinningWeightTerm>(&skinning,
+                                             ToMatrix(skinning_surface.points),
+                                             skinning_targets,
+                                             options.skinning_weight);
     bone_term = std::make_unique<SkinningWeightTerm>(
         &skinning, bone_points, bone_weights, options.bone_weight);
   }
@@ -441,9 +441,7 @@ PretrainResult PretrainAvatar(
     try {
       const ceres::GradientProblem problem(solve->objective.release());
       ProgressCallback callback(
-          solve->name,
-          &solve->iterations,
-          [&](const PretrainIteration& row) {
+          solve->name, &solve->iterations, [&](const PretrainIteration& row) {
             if (!progress) return;
             std::lock_guard<std::mutex> lock(progress_mutex);
             progress(row);
@@ -488,8 +486,8 @@ PretrainResult PretrainAvatar(
 
   Solve skinning_solve;
   skinning_solve.name = "skinning";
-  skinning_solve.objective =
-      std::make_unique<TermObjective>(std::vector<int>{skinning.num_parameters()});
+  skinning_solve.objective = std::make_unique<TermObjective>(
+      std::vector<int>{skinning.num_parameters()});
   skinning_solve.objective->AddTerm("skinning", skinning_term.get(), {0});
   if (options.bone_weight > 0 && bone_term->num_samples() > 0) {
     skinning_solve.objective->AddTerm("bones", bone_term.get(), {0});

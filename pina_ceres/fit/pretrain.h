@@ -135,10 +135,22 @@ struct PretrainOptions {
   // With at least 2 threads (NumThreads()), the two problems are solved at the
   // same time, one thread each, each with the whole time limit. Otherwise one
   // after the other, the skinning problem (first) with
-  // `skinning_time_fraction` of the time left.
+  // `skinning_time_fraction` of the time left. Measured (60 s, 3 runs, median;
+  // load 2-4 on 2 cores): concurrent 1.47 mm / 0.019, one after the other
+  // (2 threads each, 15 s + 45 s) 1.33 mm / 0.078: the small skinning network
+  // ran 3x slower per iteration on 2 threads than on 1.
   bool concurrent_solves = true;
   double skinning_time_fraction = 0.25;
-  PretrainSolverOptions skinning_solver;
+  // L-BFGS with the s'y / y'y initial Hessian scaling for the skinning network
+  // and without (identity) for the shape network. Measured, 60 s, 3 runs
+  // (median): skinning L1 0.013 scaled, 0.019 unscaled; SDF RMS 1.47 mm
+  // unscaled, 1.56 mm scaled; nonlinear conjugate gradients 0.059 and 3.9 mm.
+  PretrainSolverOptions skinning_solver{
+      ceres::LBFGS,
+      ceres::WOLFE,
+      ceres::POLAK_RIBIERE,
+      /*max_lbfgs_rank=*/20,
+      /*use_approximate_eigenvalue_bfgs_scaling=*/true};
   PretrainSolverOptions shape_solver;
   // Held-out points for the reported errors.
   int num_evaluation_points = 4000;

@@ -104,8 +104,7 @@ TEST(SkinningKlTerm, GradientMatchesCentralDifferences) {
     objective.AddTerm("kl", &term, {0});
     double cost = 0.0;
     Eigen::VectorXd gradient(network.num_parameters());
-    ASSERT_TRUE(
-        objective.Evaluate(parameters.data(), &cost, gradient.data()));
+    ASSERT_TRUE(objective.Evaluate(parameters.data(), &cost, gradient.data()));
     EXPECT_GT(cost, 0.0);
     const Eigen::MatrixXd numeric = NumericJacobian(
         [&](const Eigen::VectorXd& x) {
