@@ -441,6 +441,7 @@ BENCHMARK(BM_GridResolution)
 // skinning network, 128 x 4 SkinningNetworkOptions' default.
 BENCHMARK(BM_Network)
     ->Args({2, 64, 3})
+    ->Args({1, 64, 3})
     ->Args({2, 128, 4})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -68,6 +68,9 @@ DEFINE_int32(bone_points_per_bone, -1, "-1: default.");
 DEFINE_double(skinning_time_fraction, -1, "-1: default.");
 DEFINE_int32(lbfgs_rank, -1, "-1: default.");
 DEFINE_bool(concurrent, true, "PretrainOptions::concurrent_solves.");
+DEFINE_bool(quadrature_init,
+            false,
+            "PretrainOptions::spherical_quadrature_init.");
 DEFINE_int32(threads, 0, "Threads (0: OpenMP's default).");
 DEFINE_uint64(seed, 1, "Seed of the first repetition (+1 per repetition).");
 DEFINE_string(trace,
@@ -279,6 +282,7 @@ int Run() {
   if (FLAGS_skinning_time_fraction >= 0)
     base.skinning_time_fraction = FLAGS_skinning_time_fraction;
   base.concurrent_solves = FLAGS_concurrent;
+  base.spherical_quadrature_init = FLAGS_quadrature_init;
 
   printf(
       "setup,time_limit,repetition,wall_s,sdf_rms_mm,skinning_l1,"

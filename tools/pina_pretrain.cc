@@ -65,10 +65,10 @@ DEFINE_int32(num_near_surface_points, 4000, "Near-surface SDF samples.");
 DEFINE_int32(num_uniform_points,
              1000,
              "Uniform SDF samples in the padded body box.");
-// Solvers by measurement (BENCHMARKS.md; 60 s, 3 runs, median): L-BFGS with
-// the s'y/y'y initial Hessian scaling reached a skinning L1 of 0.013 (0.019
-// without), L-BFGS without it 1.47 mm SDF RMS (1.56 mm with); nonlinear
-// conjugate gradients 0.059 and 3.9 mm.
+// Solvers by measurement (BENCHMARKS.md, "Stage-1 pretraining"; 60 s): L-BFGS
+// with the s'y/y'y initial Hessian scaling reached a skinning L1 of 0.018
+// (0.027 without) at the same SDF RMS; nonlinear conjugate gradients 0.07-0.09
+// and 4.9 mm.
 DEFINE_string(skinning_solver,
               "lbfgs_scaled",
               "Ceres line-search minimiser of the skinning network: lbfgs "

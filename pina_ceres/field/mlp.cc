@@ -132,11 +132,70 @@ void Mlp::InitializeParameters(uint64_t seed, double* parameters) const {
   }
 }
 
+namespace {
+
+// n unit vectors spread evenly over the sphere (Fibonacci lattice), 3 x n.
+Eigen::Matrix3Xd FibonacciSphere(int n) {
+  Eigen::Matrix3Xd directions(3, n);
+  const double golden_angle = M_PI * (3.0 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double z = 1.0 - 2.0 * (i + 0.5) / n;
+    const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+    const double phi = golden_angle * i;
+    directions.col(i) << r * std::cos(phi), r * std::sin(phi), z;
+  }
+  return directions;
+}
+
+}  // namespace
+
+void Mlp::InitializeSphericalQuadrature(const GeometricInit& init,
+                                        double* parameters) const {
+  CHECK_EQ(init.spatial_dims, 3) << "the quadrature is over directions in 3D";
+  CHECK_EQ(options_.output_dim, 1);
+  const int width = options_.hidden_widths.front();
+  for (int w : options_.hidden_widths) {
+    CHECK_EQ(w, width) << "spherical_quadrature needs equal hidden widths";
+  }
+  const int num_layers = static_cast<int>(layers_.size());
+  for (int l = 0; l < num_layers; ++l) {
+    const Layer& layer = layers_[l];
+    Eigen::Map<Eigen::MatrixXd> weights(
+        parameters + layer.weight_offset, layer.out, layer.in);
+    Eigen::Map<Eigen::VectorXd> bias(parameters + layer.bias_offset, layer.out);
+    weights.setZero();
+    bias.setZero();
+    if (l == 0) {
+      weights.leftCols(3) = FibonacciSphere(width).transpose();
+    } else if (l + 1 < num_layers) {
+      // The skip input is [h, x] / sqrt(2).
+      const double scale = layer.skip_input ? std::sqrt(2.0) : 1.0;
+      weights.leftCols(width).diagonal().setConstant(scale);
+    } else {
+      weights.setConstant(4.0 / width);
+      bias.setConstant(-init.radius);
+    }
+  }
+  // Softplus lifts every unit by up to log(2) / beta: move the zero level set
+  // back onto the sphere by the network's mean there (inputs other than x have
+  // zero weights, so zero is as good as any value for them).
+  const Eigen::Matrix3Xd sphere = init.radius * FibonacciSphere(2000);
+  Eigen::MatrixXd inputs = Eigen::MatrixXd::Zero(options_.input_dim, 2000);
+  inputs.topRows(3) = sphere;
+  Eigen::MatrixXd values;
+  Forward(parameters, inputs, &values, nullptr);
+  parameters[layers_.back().bias_offset] -= values.mean();
+}
+
 void Mlp::InitializeGeometric(const GeometricInit& init,
                               uint64_t seed,
                               double* parameters) const {
   CHECK_GT(init.spatial_dims, 0);
   CHECK_LE(init.spatial_dims, options_.input_dim);
+  if (init.spherical_quadrature) {
+    InitializeSphericalQuadrature(init, parameters);
+    return;
+  }
   std::mt19937_64 random(seed);
   const int num_layers = static_cast<int>(layers_.size());
   for (int l = 0; l < num_layers; ++l) {

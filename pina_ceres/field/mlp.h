@@ -45,9 +45,21 @@ struct MlpOptions {
 // around the origin. Weights on the first `spatial_dims` inputs only
 // (positional-encoding and conditioning inputs start at zero), as in IGR's
 // multi-resolution variant.
+//
+// With `spherical_quadrature` (equal hidden widths, 3 spatial inputs) the
+// initialisation is deterministic and close to an exact sphere SDF instead: the
+// first layer's rows are w unit directions u_i spread evenly over the sphere
+// (Fibonacci lattice), so that (4 / w) sum_i relu(u_i . x) is a quadrature of
+// |x| (the mean of relu(u . x) over the sphere is |x| / 4); the other hidden
+// layers pass their input on (identity, sqrt(2) on a skip layer's h part);
+// the last layer sums with weights 4 / w and a bias of -radius, corrected by
+// the network's mean on the sphere (softplus adds up to log(2) / beta per
+// unit). For 4 x 96 with beta = 100 the result is within 1e-2 of |x| - r for
+// 0.1 <= |x| <= 1 (mlp_test.cc).
 struct GeometricInit {
   double radius = 0.5;
   int spatial_dims = 3;
+  bool spherical_quadrature = false;
 };
 
 class Mlp {
@@ -152,6 +164,8 @@ class Mlp {
   static Eigen::MatrixXd IdentityTangents(int num_directions, int num_points);
 
  private:
+  void InitializeSphericalQuadrature(const GeometricInit& init,
+                                     double* parameters) const;
   void ForwardChunk(const double* parameters,
                     int num_directions,
                     Workspace::Chunk* chunk,

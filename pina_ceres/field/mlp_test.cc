@@ -6,6 +6,8 @@
 #include <iostream>
 #include <random>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "pina_ceres/util/parallel.h"
 #include "tests/test_util.h"
@@ -174,6 +176,62 @@ TEST(Mlp, GeometricInitialisationIsCloseToASphereSdf) {
   EXPECT_LT(max_slope, 2.0);
   EXPECT_GT(min_crossing, 0.5 * radius);
   EXPECT_LT(max_crossing, 1.5 * radius);
+}
+
+// The quadrature variant is a sphere SDF to 1e-2 away from the cone tip at the
+// origin, with unit slope along rays, and ignores the pose: for the pretraining
+// default (4 x 96, skip at 2) and a wide network with the skip elsewhere.
+TEST(Mlp, SphericalQuadratureInitialisationIsASphereSdf) {
+  const PositionalEncoding encoding(3, 6);
+  const int pose_dims = 69;
+  for (const auto& [widths, skip] :
+       std::vector<std::pair<std::vector<int>, int>>{
+           {{96, 96, 96, 96}, 2}, {{256, 256, 256, 256, 256, 256}, 3}}) {
+    MlpOptions options;
+    options.input_dim = encoding.output_dim() + pose_dims;
+    options.hidden_widths = widths;
+    options.skip_layers = {skip};
+    const Mlp mlp(options);
+    std::vector<double> parameters(mlp.num_parameters());
+    const double radius = 0.5;
+    GeometricInit init{radius, 3};
+    init.spherical_quadrature = true;
+    mlp.InitializeGeometric(init, 1, parameters.data());
+
+    // Random points at radii 0.1 .. 1.0, with two random poses.
+    const int n = 4000;
+    std::mt19937_64 random(3);
+    std::normal_distribution<double> normal(0.0, 1.0);
+    std::uniform_real_distribution<double> radial(0.1, 1.0);
+    Eigen::MatrixXd points(3, n);
+    Eigen::VectorXd norms(n);
+    for (int i = 0; i < n; ++i) {
+      norms[i] = radial(random);
+      points.col(i) =
+          norms[i] *
+          Eigen::Vector3d(normal(random), normal(random), normal(random))
+              .normalized();
+    }
+    Eigen::MatrixXd features;
+    encoding.Encode(points, &features);
+    Eigen::MatrixXd inputs(options.input_dim, n);
+    inputs.topRows(encoding.output_dim()) = features;
+    inputs.bottomRows(pose_dims).setRandom();
+    Eigen::MatrixXd sdf, sdf_other_pose;
+    mlp.Forward(parameters.data(), inputs, &sdf, nullptr);
+    inputs.bottomRows(pose_dims).setRandom();
+    mlp.Forward(parameters.data(), inputs, &sdf_other_pose, nullptr);
+    EXPECT_LT((sdf - sdf_other_pose).cwiseAbs().maxCoeff(), 1e-12);
+    const double max_error =
+        (sdf.row(0).transpose() - (norms.array() - radius).matrix())
+            .cwiseAbs()
+            .maxCoeff();
+    printf("%d x %d: max |f(x) - (|x| - r)| = %.4f\n",
+           static_cast<int>(widths.size()),
+           widths[0],
+           max_error);
+    EXPECT_LT(max_error, 1e-2);
+  }
 }
 
 TEST(PositionalEncoding, BackwardMatchesCentralDifferences) {

@@ -30,9 +30,11 @@ ShapeNetwork::ShapeNetwork(const ShapeNetworkOptions& options)
 
 void ShapeNetwork::InitializeGeometric(double radius,
                                        uint64_t seed,
-                                       double* parameters) const {
+                                       double* parameters,
+                                       bool spherical_quadrature) const {
   // PositionalEncoding keeps x first, so the spatial inputs are rows 0..2.
-  mlp_.InitializeGeometric(GeometricInit{radius, 3}, seed, parameters);
+  mlp_.InitializeGeometric(
+      GeometricInit{radius, 3, spherical_quadrature}, seed, parameters);
 }
 
 void ShapeNetwork::MakeInputs(const Eigen::MatrixXd& points,

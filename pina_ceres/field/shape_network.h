@@ -63,12 +63,14 @@ class ShapeNetwork {
 
   // IGR geometric initialisation (GeometricInit in mlp.h) on the raw x_c
   // inputs; positional-encoding and pose weights start at zero, so the initial
-  // SDF does not depend on the pose. It is a lumpy sphere, not an exact one:
-  // for 4 x 256, radius 0.5, the slope along rays is 0.4 .. 1.25 and the zero
-  // crossing at 0.35 .. 0.6 (mlp_test.cc).
+  // SDF does not depend on the pose. Random (IGR): a lumpy sphere, for 4 x 256,
+  // radius 0.5, the slope along rays is 0.4 .. 1.25 and the zero crossing at
+  // 0.35 .. 0.6. With `spherical_quadrature` (equal hidden widths; `seed`
+  // unused): within 1e-2 of |x| - radius (mlp_test.cc).
   void InitializeGeometric(double radius,
                            uint64_t seed,
-                           double* parameters) const;
+                           double* parameters,
+                           bool spherical_quadrature = false) const;
 
   // points: canonical points, 3 x N. body_poses: 69 x N, or 69 x 1 for one
   // pose shared by all points (axis-angle, radians); ignored (may be empty)

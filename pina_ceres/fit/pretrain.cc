@@ -347,8 +347,10 @@ PretrainResult PretrainAvatar(
   const SkinningNetwork skinning(avatar.skinning_options);
   if (avatar.shape_parameters.empty()) {
     avatar.shape_parameters.resize(shape.num_parameters());
-    shape.InitializeGeometric(
-        0.5, options.seed, avatar.shape_parameters.data());
+    shape.InitializeGeometric(0.5,
+                              options.seed,
+                              avatar.shape_parameters.data(),
+                              options.spherical_quadrature_init);
   }
   if (avatar.skinning_parameters.empty()) {
     avatar.skinning_parameters.resize(skinning.num_parameters());

@@ -135,16 +135,15 @@ struct PretrainOptions {
   // With at least 2 threads (NumThreads()), the two problems are solved at the
   // same time, one thread each, each with the whole time limit. Otherwise one
   // after the other, the skinning problem (first) with
-  // `skinning_time_fraction` of the time left. Measured (60 s, 3 runs, median;
-  // load 2-4 on 2 cores): concurrent 1.47 mm / 0.019, one after the other
-  // (2 threads each, 15 s + 45 s) 1.33 mm / 0.078: the small skinning network
-  // ran 3x slower per iteration on 2 threads than on 1.
+  // `skinning_time_fraction` of the time left. Concurrent is the default: in
+  // development runs the small skinning network iterated several times slower
+  // on 2 threads than on 1 (fork/join costs more than its products).
   bool concurrent_solves = true;
   double skinning_time_fraction = 0.25;
   // L-BFGS with the s'y / y'y initial Hessian scaling for the skinning network
-  // and without (identity) for the shape network. Measured, 60 s, 3 runs
-  // (median): skinning L1 0.013 scaled, 0.019 unscaled; SDF RMS 1.47 mm
-  // unscaled, 1.56 mm scaled; nonlinear conjugate gradients 0.059 and 3.9 mm.
+  // and without (identity) for the shape network: BENCHMARKS.md, "Stage-1
+  // pretraining" (60 s: skinning L1 0.018 scaled vs 0.027 unscaled, SDF RMS
+  // neutral; nonlinear conjugate gradients miss both targets).
   PretrainSolverOptions skinning_solver{
       ceres::LBFGS,
       ceres::WOLFE,
@@ -152,6 +151,9 @@ struct PretrainOptions {
       /*max_lbfgs_rank=*/20,
       /*use_approximate_eigenvalue_bfgs_scaling=*/true};
   PretrainSolverOptions shape_solver;
+  // Shape network start: IGR's random geometric initialisation, or the
+  // deterministic spherical quadrature (GeometricInit in field/mlp.h).
+  bool spherical_quadrature_init = false;
   // Held-out points for the reported errors.
   int num_evaluation_points = 4000;
   uint64_t seed = 1;
