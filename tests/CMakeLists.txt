@@ -16,3 +16,13 @@ if(PINA_BUILD_TOOLS)
   add_dependencies(tests_prepare_tool_test pina_prepare)
   set_tests_properties(tests_prepare_tool_test PROPERTIES LABELS integration)
 endif()
+
+# pina_eval and pina_bench end to end.
+if(PINA_BUILD_TOOLS)
+  pina_add_test(tests_eval_tool_test eval_tool_test.cc DEPS pina_ceres)
+  target_compile_definitions(tests_eval_tool_test PRIVATE
+    PINA_EVAL_BINARY="$<TARGET_FILE:pina_eval>"
+    PINA_BENCH_BINARY="$<TARGET_FILE:pina_bench>")
+  add_dependencies(tests_eval_tool_test pina_eval pina_bench)
+  set_tests_properties(tests_eval_tool_test PROPERTIES LABELS integration)
+endif()

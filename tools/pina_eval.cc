@@ -1,0 +1,201 @@
+// pina_eval: the reconstruction metrics of a predicted mesh against ground
+// truth (definitions, sample counts and seeds in pina_ceres/eval/
+// mesh_metrics.h).
+//
+//   pina_eval --pred=pred.ply --gt=gt.ply [--csv=FILE]
+//   pina_eval --pred=PRED_DIR --gt=GT_DIR [--csv=FILE]
+//
+// prints `IoU: x`, `Chamfer-L2 (cm): y` and `NC: z`. For two folders, every
+// .ply/.obj mesh of GT_DIR is matched with the PRED_DIR mesh of the same file
+// name (or the same stem with the other extension); the table has one row per
+// mesh (plus the volume IoU of the uniform points alone, see
+// mesh_metrics.h), and the three lines give the means. --csv writes the same
+// numbers (atomically). Every input is checked before the first evaluation.
+#include <gflags/gflags.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "pina_ceres/eval/mesh_metrics.h"
+#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/util/error.h"
+#include "pina_ceres/util/file.h"
+#include "pina_ceres/util/tool_main.h"
+
+DEFINE_string(pred, "", "Predicted mesh (.ply/.obj) or folder of meshes.");
+DEFINE_string(gt, "", "Ground-truth mesh or folder (meshes matched by name).");
+DEFINE_string(csv,
+              "",
+              "Optional CSV output (one row per mesh, then the mean).");
+DEFINE_int32(num_samples,
+             100000,
+             "IoU points, and surface samples per mesh for Chamfer and NC.");
+DEFINE_uint64(seed, 1, "Seed of every random sample.");
+DEFINE_double(near_surface_sigma,
+              0.01,
+              "Offset sigma of the near-surface IoU points (mesh units, "
+              "metres).");
+
+namespace pina {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct MeshPair {
+  std::string name;  // The ground truth's file name.
+  std::string pred;
+  std::string gt;
+};
+
+bool IsMeshFile(const fs::path& path) {
+  const std::string extension = path.extension().string();
+  return extension == ".ply" || extension == ".obj";
+}
+
+// The GT meshes of `gt_dir` with their counterparts in `pred_dir`.
+std::vector<MeshPair> MatchFolders(const std::string& pred_dir,
+                                   const std::string& gt_dir) {
+  std::vector<MeshPair> pairs;
+  for (const std::string& gt : ListFiles(gt_dir, "")) {
+    if (!IsMeshFile(gt)) continue;
+    const fs::path gt_path(gt);
+    const std::string name = gt_path.filename().string();
+    std::string pred = JoinPath(pred_dir, name);
+    if (!fs::is_regular_file(pred)) {
+      const std::string other_extension =
+          gt_path.extension() == ".ply" ? ".obj" : ".ply";
+      const std::string other =
+          JoinPath(pred_dir, gt_path.stem().string() + other_extension);
+      PINA_INPUT_CHECK(fs::is_regular_file(other),
+                       pred,
+                       ": no predicted mesh for ground truth '",
+                       gt,
+                       "' (expected the same file name in --pred)");
+      pred = other;
+    }
+    pairs.push_back({name, pred, gt});
+  }
+  PINA_INPUT_CHECK(
+      !pairs.empty(), gt_dir, ": no .ply or .obj meshes in the folder");
+  return pairs;
+}
+
+std::vector<MeshPair> InputPairs() {
+  PINA_INPUT_CHECK(!FLAGS_pred.empty(), "--pred is required");
+  PINA_INPUT_CHECK(!FLAGS_gt.empty(), "--gt is required");
+  PINA_INPUT_CHECK(fs::exists(FLAGS_pred), FLAGS_pred, ": does not exist");
+  PINA_INPUT_CHECK(fs::exists(FLAGS_gt), FLAGS_gt, ": does not exist");
+  const bool pred_is_dir = fs::is_directory(FLAGS_pred);
+  const bool gt_is_dir = fs::is_directory(FLAGS_gt);
+  PINA_INPUT_CHECK(pred_is_dir == gt_is_dir,
+                   pred_is_dir ? FLAGS_gt : FLAGS_pred,
+                   ": expected a ",
+                   pred_is_dir ? "folder" : "mesh file",
+                   " like ",
+                   pred_is_dir ? FLAGS_pred : FLAGS_gt);
+  if (pred_is_dir) return MatchFolders(FLAGS_pred, FLAGS_gt);
+  return {{fs::path(FLAGS_gt).filename().string(), FLAGS_pred, FLAGS_gt}};
+}
+
+TriangleMesh ReadEvaluableMesh(const std::string& path) {
+  const TriangleMesh mesh = ReadMesh(path);  // Errors name the file.
+  CheckEvaluableMesh(mesh, path);
+  return mesh;
+}
+
+std::string CsvRow(const std::string& name, const MeshMetrics& metrics) {
+  char row[512];
+  std::snprintf(row,
+                sizeof(row),
+                "%s,%.9g,%.9g,%.9g,%.9g\n",
+                name.c_str(),
+                metrics.iou,
+                metrics.volume_iou,
+                metrics.chamfer_l2_cm,
+                metrics.normal_consistency);
+  return row;
+}
+
+int Run() {
+  PINA_INPUT_CHECK(FLAGS_num_samples > 0, "--num_samples must be positive");
+  const std::vector<MeshPair> pairs = InputPairs();
+  // Read everything first, so that a bad file fails before any work.
+  std::vector<TriangleMesh> preds, gts;
+  for (const MeshPair& pair : pairs) {
+    preds.push_back(ReadEvaluableMesh(pair.pred));
+    gts.push_back(ReadEvaluableMesh(pair.gt));
+  }
+  MeshMetricsOptions options;
+  options.num_samples = FLAGS_num_samples;
+  options.seed = FLAGS_seed;
+  options.near_surface_sigma = FLAGS_near_surface_sigma;
+  PINA_INPUT_CHECK(FLAGS_near_surface_sigma >= 0,
+                   "--near_surface_sigma must be >= 0");
+
+  const bool table = pairs.size() > 1 || fs::is_directory(FLAGS_gt);
+  if (table) {
+    std::printf(
+        "| mesh | IoU | Chamfer-L2 (cm) | NC | volume IoU |\n"
+        "|---|---|---|---|---|\n");
+  }
+  MeshMetrics mean;
+  std::string csv = "file,iou,volume_iou,chamfer_l2_cm,normal_consistency\n";
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    const MeshMetrics metrics = EvaluateMeshes(preds[i], gts[i], options);
+    mean.iou += metrics.iou / pairs.size();
+    mean.volume_iou += metrics.volume_iou / pairs.size();
+    mean.chamfer_l2_cm += metrics.chamfer_l2_cm / pairs.size();
+    mean.normal_consistency += metrics.normal_consistency / pairs.size();
+    csv += CsvRow(pairs[i].name, metrics);
+    if (table) {
+      std::printf("| %s | %.4f | %.4f | %.4f | %.4f |\n",
+                  pairs[i].name.c_str(),
+                  metrics.iou,
+                  metrics.chamfer_l2_cm,
+                  metrics.normal_consistency,
+                  metrics.volume_iou);
+      std::fflush(stdout);
+    }
+  }
+  if (table) {
+    std::printf("| mean (%zu meshes) | %.4f | %.4f | %.4f | %.4f |\n\n",
+                pairs.size(),
+                mean.iou,
+                mean.chamfer_l2_cm,
+                mean.normal_consistency,
+                mean.volume_iou);
+    csv += CsvRow("mean", mean);
+  }
+  std::printf("IoU: %.4f\nChamfer-L2 (cm): %.4f\nNC: %.4f\n",
+              mean.iou,
+              mean.chamfer_l2_cm,
+              mean.normal_consistency);
+  if (!FLAGS_csv.empty()) {
+    WriteFileAtomically(FLAGS_csv, [&](const std::string& temp_path) {
+      std::FILE* file = std::fopen(temp_path.c_str(), "w");
+      PINA_INPUT_CHECK(file != nullptr, FLAGS_csv, ": cannot be written");
+      const bool ok =
+          std::fwrite(csv.data(), 1, csv.size(), file) == csv.size();
+      PINA_INPUT_CHECK(
+          std::fclose(file) == 0 && ok, FLAGS_csv, ": cannot be written");
+    });
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace pina
+
+int main(int argc, char** argv) {
+  return pina::RunTool(
+      argc,
+      argv,
+      "Volumetric IoU, Chamfer-L2 (cm) and normal consistency of predicted "
+      "meshes against ground truth.\n"
+      "  pina_eval --pred=P --gt=G [--csv=FILE --num_samples=100000 --seed=1]\n"
+      "P and G are two meshes (.ply/.obj) or two folders matched by file "
+      "name.",
+      pina::Run);
+}
