@@ -1,7 +1,9 @@
-// pina_synth: renders a synthetic RGB-D sequence of the body model (the shipped
-// default body or a user's SMPL .npz) moving through a procedural motion, in
-// the input format every pina tool reads (see synth/synthetic_sequence.h).
-// data_samples/ is made with it.
+// pina_synth: renders a synthetic RGB-D sequence of a clothed subject (the
+// shipped default body or a user's SMPL .npz, wearing a garment preset) moving
+// through a procedural motion or a pose file, with a depth sensor model, in the
+// input format every pina tool reads, plus the ground-truth clothed meshes of
+// the training frames and of an unseen test motion (see
+// synth/synthetic_sequence.h). data_samples/ is made with it.
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
@@ -18,34 +20,64 @@
 DEFINE_string(output_dir,
               "",
               "Folder for the sequence (depth/, mask/, intrinsics.json, poses, "
-              "seq.flags).");
+              "gt/, seq.flags).");
 DEFINE_string(motion,
               "walk",
-              "Procedural motion: walk, turn, squat, arm_raise, reach, twist.");
-DEFINE_int32(num_frames, 20, "Number of frames.");
+              "Procedural training motion: walk, turn (training set), squat, "
+              "arm_raise, reach, twist (test set).");
+DEFINE_string(poses,
+              "",
+              "SMPL-style pose .npz (poses (N,72) or AMASS (N,156), trans "
+              "(N,3)) to render instead of --motion, as given: y up, the body "
+              "facing the camera (+z) at zero root rotation, near the origin "
+              "(AMASS files are z up: rotate their root first).");
+DEFINE_int32(num_frames, 20, "Number of frames (of --motion).");
+DEFINE_string(test_motion,
+              "",
+              "Unseen-test motion whose clothed meshes go to gt/test/ (must "
+              "differ from --motion; empty = none).");
+DEFINE_int32(num_test_frames, 30, "Number of frames of --test_motion.");
 DEFINE_double(turn_degrees,
               90.0,
               "Total rotation of the body about the vertical axis.");
 DEFINE_string(betas,
               "",
               "Comma-separated shape coefficients (empty = mean shape).");
-DEFINE_int32(image_width, 320, "Image width in pixels.");
-DEFINE_int32(image_height, 288, "Image height in pixels.");
-DEFINE_double(
-    focal_length,
-    252.0,
-    "Focal length in pixels (fx = fy; principal point at the image centre).");
+DEFINE_string(subject,
+              "skirt",
+              "Clothed subject preset: naked, tight, skirt, jacket_hood.");
+DEFINE_double(looseness,
+              1.0,
+              "Scales the garments' distance from the body (0..3).");
+DEFINE_double(subject_voxel_size,
+              0.015,
+              "Lattice spacing of the clothed mesh extraction (metres).");
+DEFINE_bool(write_gt_meshes,
+            true,
+            "Write gt/canonical.ply, gt/train/*.ply and gt/test/*.ply.");
+DEFINE_int32(image_width, 640, "Image width in pixels (Azure Kinect NFOV).");
+DEFINE_int32(image_height, 576, "Image height in pixels.");
+DEFINE_double(focal_length,
+              0.0,
+              "Focal length in pixels (fx = fy; principal point at the image "
+              "centre); 0 = Azure Kinect NFOV's 504 scaled to --image_width.");
 DEFINE_double(camera_distance, 2.5, "Camera distance to the body (metres).");
+DEFINE_string(noise, "kinect", "Depth sensor model: clean, kinect.");
 DEFINE_double(depth_noise,
-              0.0015,
-              "Depth noise sigma at 1 m (metres); grows with z^2.");
+              -1.0,
+              "Depth noise sigma at 1 m (metres; grows with z^2); negative = "
+              "the --noise preset's (kinect: 0.0015).");
 DEFINE_double(pose_noise_degrees,
               3.0,
               "Per-joint rotation noise of the initial poses.");
 DEFINE_double(trans_noise,
               0.01,
               "Translation noise of the initial poses (metres).");
-DEFINE_uint64(seed, 1, "Random seed.");
+DEFINE_double(pose_noise_correlation,
+              0.9,
+              "Lag-1 correlation of the initial-pose noise between frames "
+              "(AR(1), 0 = independent per frame).");
+DEFINE_uint64(seed, 1, "Random seed (noise, initial poses, subject details).");
 
 namespace pina {
 namespace {
@@ -71,15 +103,26 @@ Eigen::VectorXd ParseBetas(const std::string& text) {
 int Run() {
   PINA_INPUT_CHECK(!FLAGS_output_dir.empty(), "--output_dir is required");
   PINA_INPUT_CHECK(FLAGS_num_frames > 0, "--num_frames must be positive");
+  PINA_INPUT_CHECK(FLAGS_num_test_frames >= 0,
+                   "--num_test_frames must not be negative");
   PINA_INPUT_CHECK(FLAGS_image_width > 0 && FLAGS_image_height > 0,
                    "--image_width and --image_height must be positive");
-  PINA_INPUT_CHECK(FLAGS_focal_length > 0, "--focal_length must be positive");
+  PINA_INPUT_CHECK(FLAGS_focal_length >= 0,
+                   "--focal_length must be positive (or 0 for the default)");
+  PINA_INPUT_CHECK(FLAGS_camera_distance > 0.5,
+                   "--camera_distance must be more than 0.5 m");
   const std::string output_dir = ResolveFlagPath("output_dir");
   const BodyModel body = LoadBodyModelOrDefault(ResolveFlagPath("body_model"));
 
   SyntheticSequenceOptions options;
   options.motion = FLAGS_motion;
   options.num_frames = FLAGS_num_frames;
+  if (!FLAGS_poses.empty()) {
+    options.poses = ReadPoseSequence(ResolveFlagPath("poses"));
+    options.motion = FLAGS_poses;
+  }
+  options.test_motion = FLAGS_test_motion;
+  options.num_test_frames = FLAGS_num_test_frames;
   options.turn_degrees = FLAGS_turn_degrees;
   options.betas = ParseBetas(FLAGS_betas);
   PINA_INPUT_CHECK(options.betas.size() <= body.num_betas(),
@@ -88,19 +131,31 @@ int Run() {
                    " values but the body model has ",
                    body.num_betas(),
                    " shape coefficients");
+  options.subject_name = FLAGS_subject;
+  options.subject = ClothedSubjectPreset(FLAGS_subject);
+  options.subject.looseness = FLAGS_looseness;
+  options.subject.voxel_size = FLAGS_subject_voxel_size;
+  options.subject.seed = FLAGS_seed;
+  options.write_gt_meshes = FLAGS_write_gt_meshes;
+  const double focal_length = FLAGS_focal_length > 0
+                                  ? FLAGS_focal_length
+                                  : 504.0 * FLAGS_image_width / 640.0;
   options.camera = CameraIntrinsics{FLAGS_image_width,
                                     FLAGS_image_height,
-                                    FLAGS_focal_length,
-                                    FLAGS_focal_length,
+                                    focal_length,
+                                    focal_length,
                                     0.5 * (FLAGS_image_width - 1),
                                     0.5 * (FLAGS_image_height - 1)};
   options.camera_distance = FLAGS_camera_distance;
-  options.depth_sigma_at_1m = FLAGS_depth_noise;
+  options.noise_name = FLAGS_noise;
+  options.noise = SensorNoisePreset(FLAGS_noise);
+  if (FLAGS_depth_noise >= 0) options.noise.sigma_at_1m = FLAGS_depth_noise;
+  PINA_INPUT_CHECK(FLAGS_depth_scale > 0, "--depth_scale must be positive");
+  options.noise.depth_scale = FLAGS_depth_scale;
   options.pose_noise_degrees = FLAGS_pose_noise_degrees;
   options.trans_noise = FLAGS_trans_noise;
+  options.pose_noise_correlation = FLAGS_pose_noise_correlation;
   options.seed = FLAGS_seed;
-  // Check the motion name before anything is written.
-  MakeProceduralMotion(options.motion, 1);
 
   CreateDirectories(output_dir);
   LogToFile(JoinPath(output_dir, "pina_synth.log"));
@@ -117,6 +172,8 @@ int main(int argc, char** argv) {
       argc,
       argv,
       "Renders a synthetic RGB-D sequence.\n"
-      "  pina_synth --output_dir=OUT [--motion=walk --num_frames=20 ...]",
+      "  pina_synth --output_dir=OUT [--num_frames=N --subject=NAME "
+      "--motion=NAME --test_motion=NAME --num_test_frames=N --noise=NAME "
+      "...]",
       pina::Run);
 }

@@ -151,6 +151,17 @@ const std::vector<std::string>& ProceduralMotionNames() {
   return names;
 }
 
+const std::vector<std::string>& TrainingMotionNames() {
+  static const std::vector<std::string> names = {"walk", "turn"};
+  return names;
+}
+
+const std::vector<std::string>& TestMotionNames() {
+  static const std::vector<std::string> names = {
+      "squat", "arm_raise", "reach", "twist"};
+  return names;
+}
+
 Eigen::Vector3d EulerXYZToAxisAngle(double rx, double ry, double rz) {
   const Eigen::AngleAxisd angle_axis(
       Eigen::AngleAxisd(rx, Eigen::Vector3d::UnitX()) *
@@ -202,9 +213,14 @@ PoseSequence ReadPoseSequence(const std::string& path) {
 
   PoseSequence sequence;
   const int64_t stride = poses.shape[1];
+  // AMASS (SMPL-H): root + 21 body joints; SMPL's hand joints 22 and 23 stay
+  // zero (SMPL-H's values after them are finger joints).
+  constexpr int kAmassBodyParameters = 3 * 22;
+  const int num_used =
+      stride == 156 ? kAmassBodyParameters : kNumPoseParameters;
   for (int64_t frame = 0; frame < num_frames; ++frame) {
-    PoseVector pose;
-    for (int k = 0; k < kNumPoseParameters; ++k)
+    PoseVector pose = PoseVector::Zero();
+    for (int k = 0; k < num_used; ++k)
       pose[k] = poses.values[frame * stride + k];
     sequence.poses.push_back(pose);
     sequence.translations.emplace_back(trans.values[3 * frame],

@@ -5,8 +5,10 @@
 // Pose-sequence .npz layout (the --init_poses file and ground-truth poses):
 //   poses (N, 72) axis-angle, SMPL joint order; trans (N, 3) metres; betas
 //   (B,).
-// AMASS files (poses (N, 156)) are accepted too: their first 72 values are
-// SMPL's 24 joints.
+// AMASS files (SMPL-H, poses (N, 156) = 52 joints: root, 21 body joints, then
+// 30 finger joints) are accepted too: the root and the 21 body joints (the
+// first 66 values) become SMPL joints 0..21, and SMPL's hand joints 22 and 23
+// (which SMPL-H replaces by the fingers) are set to zero.
 #ifndef PINA_CERES_BODY_MOTION_H_
 #define PINA_CERES_BODY_MOTION_H_
 
@@ -30,6 +32,12 @@ struct PoseSequence {
 // Names accepted by MakeProceduralMotion: walk, turn, squat, arm_raise, reach,
 // twist.
 const std::vector<std::string>& ProceduralMotionNames();
+// The split used by synthetic benchmarks: avatars are trained on the training
+// motions (walk, turn) and animated with the unseen test motions (squat,
+// arm_raise, reach, twist). The two lists are disjoint and together are
+// ProceduralMotionNames().
+const std::vector<std::string>& TrainingMotionNames();
+const std::vector<std::string>& TestMotionNames();
 
 // `num_frames` poses of the named motion, one full cycle over the sequence,
 // with the body rotating about the vertical axis by `turn_degrees` in total (so

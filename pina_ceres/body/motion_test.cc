@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
 #include "pina_ceres/io/npz.h"
@@ -29,6 +30,22 @@ TEST(Motion, EveryProceduralMotionIsFiniteAndMoves) {
     EXPECT_NEAR(motion.poses.front()[1], 0.0, 1e-12) << name;
     EXPECT_NEAR(motion.poses.back()[1], M_PI / 2, 1e-12) << name;
   }
+}
+
+TEST(Motion, TrainingAndTestMotionsAreDisjointAndComplete) {
+  std::vector<std::string> all = TrainingMotionNames();
+  for (const std::string& name : TestMotionNames()) {
+    EXPECT_EQ(
+        std::count(
+            TrainingMotionNames().begin(), TrainingMotionNames().end(), name),
+        0)
+        << name;
+    all.push_back(name);
+  }
+  std::vector<std::string> known = ProceduralMotionNames();
+  std::sort(all.begin(), all.end());
+  std::sort(known.begin(), known.end());
+  EXPECT_EQ(all, known);
 }
 
 TEST(Motion, UnknownMotionIsAnInputError) {
@@ -68,8 +85,11 @@ TEST(Motion, ReadsAmassLayoutAndRejectsBadShapes) {
   NpzArchive amass;
   amass["poses"].shape = {3, 156};
   amass["poses"].values.assign(3 * 156, 0.0);
-  amass["poses"].values[156 + 5] = 0.25;   // Frame 1, left hip z.
-  amass["poses"].values[156 + 100] = 9.0;  // A hand joint: ignored.
+  amass["poses"].values[156 + 5] = 0.25;          // Frame 1, left hip z.
+  amass["poses"].values[156 + 100] = 9.0;         // A finger joint: ignored.
+  amass["poses"].values[156 + 3 * 21 + 2] = 0.5;  // Right wrist z: kept.
+  amass["poses"].values[156 + 3 * 22] = 7.0;      // First left-hand finger.
+  amass["poses"].values[156 + 3 * 23 + 1] = 8.0;  // Another finger joint.
   amass["trans"].shape = {3, 3};
   amass["trans"].values.assign(9, 0.5);
   const std::string amass_path = JoinPath(dir, "amass.npz");
@@ -77,6 +97,9 @@ TEST(Motion, ReadsAmassLayoutAndRejectsBadShapes) {
   const PoseSequence read = ReadPoseSequence(amass_path);
   ASSERT_EQ(read.num_frames(), 3);
   EXPECT_EQ(read.poses[1][5], 0.25);
+  EXPECT_EQ(read.poses[1][3 * 21 + 2], 0.5);
+  // SMPL's hand joints 22 and 23 are zero, not SMPL-H's finger values.
+  EXPECT_EQ(read.poses[1].tail<6>().norm(), 0.0);
   EXPECT_EQ(read.betas.size(), 0);
 
   NpzArchive wrong = amass;

@@ -1,2 +1,2 @@
 pina_add_module(synth
-  DEPS pina_ceres_body pina_ceres_geometry pina_ceres_io)
+  DEPS pina_ceres_body pina_ceres_data pina_ceres_deform pina_ceres_geometry pina_ceres_io)

@@ -8,6 +8,7 @@
 #include <random>
 
 #include "pina_ceres/geometry/depth_renderer.h"
+#include "pina_ceres/geometry/triangle_mesh.h"
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
@@ -16,9 +17,10 @@
 namespace pina {
 namespace {
 
-std::string FrameName(int frame) {
+std::string FrameName(int64_t frame, const char* extension) {
   char name[32];
-  std::snprintf(name, sizeof(name), "%06d.png", frame);
+  std::snprintf(
+      name, sizeof(name), "%06lld%s", static_cast<long long>(frame), extension);
   return name;
 }
 
@@ -46,6 +48,31 @@ std::string IntrinsicsJson(const CameraIntrinsics& camera) {
                 "\n}\n");
 }
 
+// Throws InputError for options that cannot make a sequence (before anything
+// is written).
+void CheckSyntheticSequenceOptions(const SyntheticSequenceOptions& options) {
+  const bool from_file = options.poses.num_frames() > 0;
+  PINA_INPUT_CHECK(from_file || options.num_frames > 0,
+                   "num_frames must be positive, got ",
+                   options.num_frames);
+  if (!from_file) MakeProceduralMotion(options.motion, 1);
+  PINA_INPUT_CHECK(options.noise.depth_scale > 0,
+                   "depth_scale must be positive");
+  PINA_INPUT_CHECK(options.num_test_frames >= 0,
+                   "num_test_frames must not be negative");
+  if (!options.test_motion.empty()) {
+    MakeProceduralMotion(options.test_motion, 1);
+    PINA_INPUT_CHECK(from_file || options.test_motion != options.motion,
+                     "the test motion must differ from the training motion '",
+                     options.motion,
+                     "'");
+  }
+  PINA_INPUT_CHECK(
+      options.pose_noise_correlation >= 0 && options.pose_noise_correlation < 1,
+      "pose noise correlation must be in [0, 1), got ",
+      options.pose_noise_correlation);
+}
+
 }  // namespace
 
 Eigen::Isometry3d SyntheticCamFromWorld(
@@ -63,31 +90,35 @@ Eigen::Isometry3d SyntheticCamFromWorld(
 PoseSequence PerturbPoses(const PoseSequence& sequence,
                           double pose_noise_degrees,
                           double trans_noise,
-                          uint64_t seed) {
+                          uint64_t seed,
+                          double temporal_correlation) {
+  PINA_INPUT_CHECK(temporal_correlation >= 0 && temporal_correlation < 1,
+                   "pose noise correlation must be in [0, 1), got ",
+                   temporal_correlation);
   std::mt19937_64 random(seed);
-  std::normal_distribution<double> angle_noise(
-      0.0, pose_noise_degrees * M_PI / 180.0);
-  std::normal_distribution<double> position_noise(0.0, trans_noise);
+  std::normal_distribution<double> unit_noise(0.0, 1.0);
+  // AR(1): n_t = rho n_(t-1) + sqrt(1 - rho^2) e_t keeps the variance of e.
+  const double rho = temporal_correlation;
+  const double innovation = std::sqrt(1.0 - rho * rho);
+  const double angle_sigma = pose_noise_degrees * M_PI / 180.0;
+  Eigen::Matrix<double, kNumPoseParameters + 3, 1> noise;
   PoseSequence perturbed = sequence;
   for (int frame = 0; frame < sequence.num_frames(); ++frame) {
+    for (int k = 0; k < noise.size(); ++k) {
+      const double e = unit_noise(random);
+      noise[k] = frame == 0 ? e : rho * noise[k] + innovation * e;
+    }
     for (int joint = 0; joint < kNumJoints; ++joint) {
-      const Eigen::Vector3d noise(
-          angle_noise(random), angle_noise(random), angle_noise(random));
+      const Eigen::Vector3d delta = angle_sigma * noise.segment<3>(3 * joint);
       const Eigen::Vector3d axis_angle =
           sequence.poses[frame].segment<3>(3 * joint);
-      const Eigen::Matrix3d rotation =
-          Eigen::AngleAxisd(noise.norm(), noise.normalized())
-              .toRotationMatrix() *
-          (axis_angle.norm() > 0
-               ? Eigen::AngleAxisd(axis_angle.norm(), axis_angle.normalized())
-                     .toRotationMatrix()
-               : Eigen::Matrix3d::Identity());
+      const Eigen::Matrix3d rotation = AxisAngleToRotation(delta.data()) *
+                                       AxisAngleToRotation(axis_angle.data());
       const Eigen::AngleAxisd noisy(rotation);
       perturbed.poses[frame].segment<3>(3 * joint) =
           noisy.angle() * noisy.axis();
     }
-    for (int k = 0; k < 3; ++k)
-      perturbed.translations[frame][k] += position_noise(random);
+    perturbed.translations[frame] += trans_noise * noise.tail<3>();
   }
   return perturbed;
 }
@@ -95,69 +126,119 @@ PoseSequence PerturbPoses(const PoseSequence& sequence,
 void WriteSyntheticSequence(const BodyModel& body,
                             const SyntheticSequenceOptions& options,
                             const std::string& output_dir) {
-  PINA_INPUT_CHECK(options.num_frames > 0,
-                   "num_frames must be positive, got ",
-                   options.num_frames);
-  PINA_INPUT_CHECK(options.depth_scale > 0, "depth_scale must be positive");
-  PoseSequence truth = MakeProceduralMotion(
-      options.motion, options.num_frames, options.turn_degrees);
+  // Check cheap inputs before the subject is built.
+  CheckSyntheticSequenceOptions(options);
+  PINA_INPUT_CHECK(options.betas.size() <= body.num_betas(),
+                   "betas: ",
+                   options.betas.size(),
+                   " values but the body model has ",
+                   body.num_betas(),
+                   " shape coefficients");
+  const ClothedSubject subject(body, options.betas, options.subject);
+  WriteSyntheticSequence(subject, options, output_dir);
+}
+
+void WriteSyntheticSequence(const ClothedSubject& subject,
+                            const SyntheticSequenceOptions& options,
+                            const std::string& output_dir) {
+  CheckSyntheticSequenceOptions(options);
+  const bool from_file = options.poses.num_frames() > 0;
+  PoseSequence truth =
+      from_file ? options.poses
+                : MakeProceduralMotion(
+                      options.motion, options.num_frames, options.turn_degrees);
   truth.betas = options.betas;
-  const BodyPoser poser(body, options.betas);
+  const bool has_test =
+      !options.test_motion.empty() && options.num_test_frames > 0;
+  PoseSequence test_poses;
+  if (has_test) {
+    test_poses = MakeProceduralMotion(
+        options.test_motion, options.num_test_frames, options.turn_degrees);
+    test_poses.betas = options.betas;
+  }
+  const PoseSequence initial = PerturbPoses(truth,
+                                            options.pose_noise_degrees,
+                                            options.trans_noise,
+                                            options.seed,
+                                            options.pose_noise_correlation);
   const Eigen::Isometry3d cam_from_world = SyntheticCamFromWorld(options);
 
   const std::string depth_dir = JoinPath(output_dir, "depth");
   const std::string mask_dir = JoinPath(output_dir, "mask");
+  const std::string gt_dir = JoinPath(output_dir, "gt");
   CreateDirectories(depth_dir);
   CreateDirectories(mask_dir);
+  if (options.write_gt_meshes) {
+    CreateDirectories(JoinPath(gt_dir, "train"));
+    if (has_test) CreateDirectories(JoinPath(gt_dir, "test"));
+    WriteMesh(JoinPath(gt_dir, "canonical.ply"), subject.canonical_mesh());
+  }
 
   // Frames are independent: render them in parallel, each with its own noise
   // stream.
-  ParallelFor(0, options.num_frames, [&](int64_t frame) {
+  const int num_frames = truth.num_frames();
+  ParallelFor(0, num_frames, [&](int64_t frame) {
     const TriangleMesh mesh =
-        poser.PosedMesh(truth.poses[frame], truth.translations[frame]);
+        subject.PosedMesh(truth.poses[frame], truth.translations[frame]);
     const DepthRender render =
         RenderDepth(mesh, options.camera, cam_from_world);
-    std::mt19937_64 random(options.seed * 1000003ull +
-                           static_cast<uint64_t>(frame));
-    std::normal_distribution<double> unit_noise(0.0, 1.0);
-    Image<uint16_t> depth(render.width, render.height);
-    for (size_t i = 0; i < render.depth.size(); ++i) {
-      const double z = render.depth[i];
-      if (z <= 0) continue;
-      const double noisy =
-          z + options.depth_sigma_at_1m * z * z * unit_noise(random);
-      const double units = std::round(noisy / options.depth_scale);
-      depth.pixels[i] =
-          units > 0 && units < 65535 ? static_cast<uint16_t>(units) : 0;
+    const SensorFrame sensed = ApplySensorNoise(
+        render,
+        mesh,
+        options.camera,
+        cam_from_world,
+        options.noise,
+        options.seed * 1000003ull + static_cast<uint64_t>(frame));
+    WriteDepthPng(JoinPath(depth_dir, FrameName(frame, ".png")), sensed.depth);
+    WritePng(JoinPath(mask_dir, FrameName(frame, ".png")), sensed.mask);
+    if (options.write_gt_meshes) {
+      WriteMesh(JoinPath(gt_dir, "train/" + FrameName(frame, ".ply")), mesh);
     }
-    WriteDepthPng(JoinPath(depth_dir, FrameName(frame)), depth);
-    WritePng(JoinPath(mask_dir, FrameName(frame)), DepthMask(render));
   });
+  if (has_test && options.write_gt_meshes) {
+    ParallelFor(0, test_poses.num_frames(), [&](int64_t frame) {
+      WriteMesh(JoinPath(gt_dir, "test/" + FrameName(frame, ".ply")),
+                subject.PosedMesh(test_poses.poses[frame],
+                                  test_poses.translations[frame]));
+    });
+  }
+  if (has_test) {
+    CreateDirectories(gt_dir);
+    WritePoseSequence(JoinPath(gt_dir, "test_poses.npz"), test_poses);
+  }
 
   WriteTextFile(JoinPath(output_dir, "intrinsics.json"),
                 IntrinsicsJson(options.camera));
   WritePoseSequence(JoinPath(output_dir, "gt_poses.npz"), truth);
-  WritePoseSequence(JoinPath(output_dir, "init_poses.npz"),
-                    PerturbPoses(truth,
-                                 options.pose_noise_degrees,
-                                 options.trans_noise,
-                                 options.seed));
+  WritePoseSequence(JoinPath(output_dir, "init_poses.npz"), initial);
+  const std::string motion = from_file ? "from file" : options.motion;
   WriteTextFile(
       JoinPath(output_dir, "seq.flags"),
       StrCat(
           "# Synthetic sequence: motion '",
-          options.motion,
+          motion,
           "', ",
-          options.num_frames,
-          " frames, default body.\n",
+          num_frames,
+          " frames, subject '",
+          options.subject_name,
+          "', noise '",
+          options.noise_name,
+          "'",
+          has_test ? StrCat(", test motion '",
+                            options.test_motion,
+                            "' (",
+                            options.num_test_frames,
+                            " frames in gt/test)")
+                   : std::string(),
+          ".\n",
           "# Relative paths resolve against this file's folder.\n",
           "--depth_dir=depth\n--mask_dir=mask\n--intrinsics=intrinsics.json\n",
           "--depth_scale=",
-          options.depth_scale,
+          options.noise.depth_scale,
           "\n",
           "--min_depth=0.3\n--max_depth=6\n",
           "--init_poses=init_poses.npz\n"));
-  LOG(INFO) << "wrote " << options.num_frames << " frames to " << output_dir;
+  LOG(INFO) << "wrote " << num_frames << " frames to " << output_dir;
 }
 
 }  // namespace pina

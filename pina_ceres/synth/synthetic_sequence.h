@@ -1,6 +1,7 @@
 // Synthetic RGB-D sequences in the project's own input format, rendered from a
-// known body and motion: the shipped sample (data_samples/) and ground truth
-// for tests and benchmarks.
+// known clothed subject (synth/clothed_subject.h) and motion, with a depth
+// sensor model (synth/sensor_noise.h): the shipped sample (data_samples/) and
+// ground truth for tests and benchmarks.
 //
 // Output folder layout (every tool reads it through seq.flags):
 //   depth/NNNNNN.png   16-bit depth, depth_scale metres per unit
@@ -8,8 +9,13 @@
 //   intrinsics.json    {"width", "height", "fx", "fy", "cx", "cy"}
 //   init_poses.npz     noisy initial poses (poses (N,72), trans (N,3), betas)
 //   gt_poses.npz       the true poses, same layout
+//   gt/canonical.ply   the subject's canonical (Da-pose) clothed mesh
+//   gt/train/NNNNNN.ply  the true clothed mesh of every frame (world
+//                      coordinates, numbered like depth/)
+//   gt/test/NNNNNN.ply   the clothed mesh in the frames of the unseen test
+//                      motion, and gt/test_poses.npz its poses
 //   seq.flags          --depth_dir, --mask_dir, --intrinsics, --depth_scale,
-//   --init_poses, ...
+//                      --init_poses, ...
 #ifndef PINA_CERES_SYNTH_SYNTHETIC_SEQUENCE_H_
 #define PINA_CERES_SYNTH_SYNTHETIC_SEQUENCE_H_
 
@@ -21,32 +27,61 @@
 #include "pina_ceres/body/body_model.h"
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/geometry/camera.h"
+#include "pina_ceres/synth/clothed_subject.h"
+#include "pina_ceres/synth/sensor_noise.h"
 
 namespace pina {
+
+// Azure Kinect NFOV depth camera, unbinned and 2x2 binned: pinhole cameras of
+// about 65 x 60 degrees (the real NFOV is 75 x 65 degrees with lens
+// distortion, which is not modelled).
+inline constexpr CameraIntrinsics kAzureKinectNfov{
+    640, 576, 504.0, 504.0, 319.5, 287.5};
+inline constexpr CameraIntrinsics kAzureKinectNfovBinned{
+    320, 288, 252.0, 252.0, 159.5, 143.5};
 
 struct SyntheticSequenceOptions {
   std::string motion = "walk";  // A name from ProceduralMotionNames().
   int num_frames = 20;
+  // Poses to render instead of `motion` when not empty (e.g. read from an
+  // SMPL/AMASS .npz), as given (y up, facing +z at zero root rotation, no
+  // turn_degrees); num_frames is then ignored.
+  PoseSequence poses;
   double turn_degrees =
       90.0;               // Total rotation of the body about the vertical axis.
   Eigen::VectorXd betas;  // Shape of the subject (empty = mean shape).
+  // The clothed subject (ClothedSubjectPreset) and its preset name (for
+  // seq.flags' comment).
+  std::string subject_name = "skirt";
+  ClothedSubjectOptions subject = ClothedSubjectPreset("skirt");
 
-  // Azure Kinect NFOV 2x2-binned-like camera.
-  CameraIntrinsics camera{320, 288, 252.0, 252.0, 159.5, 143.5};
+  // Azure Kinect NFOV 2x2 binned (320 x 288) by default, which keeps tests and
+  // the shipped sample small; pina_synth defaults to the unbinned
+  // kAzureKinectNfov (640 x 576).
+  CameraIntrinsics camera = kAzureKinectNfovBinned;
   double camera_distance =
       2.5;  // Metres from the camera to the body's vertical axis.
   double camera_height =
       -0.3;  // World y of the camera centre (pelvis is near -0.22).
-  double depth_scale = 0.001;  // Metres per depth unit.
+  // Depth artefacts and quantisation (noise.depth_scale metres per unit).
+  std::string noise_name = "kinect";
+  SensorNoiseOptions noise = SensorNoisePreset("kinect");
 
-  // Depth noise: Gaussian with sigma = depth_sigma_at_1m * z^2 (time-of-flight
-  // sensors' noise grows with distance), then quantisation to depth_scale.
-  double depth_sigma_at_1m = 0.0015;
   // Initial-pose noise: every joint's rotation is composed with a random
   // rotation whose axis-angle components are N(0, pose_noise_degrees);
-  // translation gets N(0, trans_noise).
+  // translation gets N(0, trans_noise). The noise is an AR(1) process over
+  // the frames with lag-1 correlation pose_noise_correlation (0 = white), like
+  // a tracker's slowly drifting errors.
   double pose_noise_degrees = 3.0;
   double trans_noise = 0.01;
+  double pose_noise_correlation = 0.9;
+
+  // Unseen-test motion (empty = none): its frames' clothed meshes are written
+  // to gt/test/ (no depth). Must differ from `motion`.
+  std::string test_motion;
+  int num_test_frames = 0;
+  // Write gt/ meshes (off for tiny samples).
+  bool write_gt_meshes = true;
   uint64_t seed = 1;
 };
 
@@ -57,15 +92,24 @@ Eigen::Isometry3d SyntheticCamFromWorld(
 
 // `sequence` perturbed as SyntheticSequenceOptions describes (deterministic for
 // a seed).
+// `temporal_correlation` in [0, 1) is the AR(1) coefficient of the noise
+// between consecutive frames; the per-frame (marginal) noise is the same for
+// every value.
 PoseSequence PerturbPoses(const PoseSequence& sequence,
                           double pose_noise_degrees,
                           double trans_noise,
-                          uint64_t seed);
+                          uint64_t seed,
+                          double temporal_correlation = 0.0);
 
 // Renders and writes the whole sequence into `output_dir` (created if needed).
 // Every file is written atomically; seq.flags is written last, so a folder with
 // seq.flags is complete.
 void WriteSyntheticSequence(const BodyModel& body,
+                            const SyntheticSequenceOptions& options,
+                            const std::string& output_dir);
+// The same with a subject built beforehand (from `body` and options.betas /
+// options.subject, which are then ignored).
+void WriteSyntheticSequence(const ClothedSubject& subject,
                             const SyntheticSequenceOptions& options,
                             const std::string& output_dir);
 

@@ -1,5 +1,6 @@
 #include "pina_ceres/synth/synthetic_sequence.h"
 
+#include <gflags/gflags.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -7,6 +8,8 @@
 #include <filesystem>
 
 #include "pina_ceres/body/default_body.h"
+#include "pina_ceres/data/sequence.h"
+#include "pina_ceres/data/sequence_flags.h"
 #include "pina_ceres/geometry/mesh_distance.h"
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/util/error.h"
@@ -16,26 +19,38 @@
 namespace pina {
 namespace {
 
+const BodyModel& Body() {
+  static const BodyModel body = MakeDefaultBody();
+  return body;
+}
+
+// Small images keep the tests fast: the binned Azure Kinect NFOV.
+const CameraIntrinsics kSmallCamera{320, 288, 252.0, 252.0, 159.5, 143.5};
+
 TEST(SyntheticSequence, WritesAllFilesAndDepthLiesOnTheBody) {
-  const BodyModel body = MakeDefaultBody();
   SyntheticSequenceOptions options;
   options.num_frames = 3;
-  options.depth_sigma_at_1m = 0.0;  // Only quantisation.
+  options.subject_name = "naked";
+  options.subject = ClothedSubjectPreset("naked");
+  options.noise = SensorNoisePreset("clean");  // Only quantisation.
+  options.camera = kSmallCamera;
   const std::string dir = MakeTestDir();
-  WriteSyntheticSequence(body, options, dir);
+  WriteSyntheticSequence(Body(), options, dir);
   for (const char* name : {"seq.flags",
                            "intrinsics.json",
                            "init_poses.npz",
                            "gt_poses.npz",
                            "depth/000002.png",
-                           "mask/000002.png"}) {
+                           "mask/000002.png",
+                           "gt/canonical.ply",
+                           "gt/train/000002.ply"}) {
     EXPECT_TRUE(std::filesystem::exists(JoinPath(dir, name))) << name;
   }
 
   // Back-project frame 1 and measure the distance to the true posed body.
   const PoseSequence truth = ReadPoseSequence(JoinPath(dir, "gt_poses.npz"));
   ASSERT_EQ(truth.num_frames(), 3);
-  const BodyPoser poser(body, Eigen::VectorXd());
+  const BodyPoser poser(Body(), Eigen::VectorXd());
   const MeshDistanceField body_distance(
       poser.PosedMesh(truth.poses[1], truth.translations[1]));
   const Image<uint16_t> depth = ReadDepthPng(JoinPath(dir, "depth/000001.png"));
@@ -95,12 +110,165 @@ TEST(SyntheticSequence, PerturbedPosesHaveTheRequestedNoise) {
               0.002);
 }
 
+TEST(SyntheticSequence, PoseNoiseIsTemporallyCorrelated) {
+  const PoseSequence truth = MakeProceduralMotion("turn", 3000);
+  const double rho = 0.8;
+  const PoseSequence noisy = PerturbPoses(truth, 2.0, 0.01, 3, rho);
+  // Translation noise: AR(1) with the configured variance and lag-1
+  // correlation.
+  double sum_sq = 0, lag1 = 0;
+  for (int frame = 0; frame < truth.num_frames(); ++frame) {
+    const Eigen::Vector3d e =
+        noisy.translations[frame] - truth.translations[frame];
+    sum_sq += e.squaredNorm();
+    if (frame > 0) {
+      lag1 +=
+          e.dot(noisy.translations[frame - 1] - truth.translations[frame - 1]);
+    }
+  }
+  const int n = truth.num_frames();
+  EXPECT_NEAR(std::sqrt(sum_sq / (3.0 * n)), 0.01, 0.001);
+  EXPECT_NEAR(lag1 / sum_sq, rho, 0.05);
+  // Consecutive frames' rotation noise is close, white noise is not.
+  const PoseSequence white = PerturbPoses(truth, 2.0, 0.01, 3, 0.0);
+  const auto frame_change = [&](const PoseSequence& poses) {
+    double change = 0;
+    for (int frame = 1; frame < n; ++frame) {
+      change += (poses.poses[frame] - truth.poses[frame] -
+                 poses.poses[frame - 1] + truth.poses[frame - 1])
+                    .tail<69>()
+                    .squaredNorm();
+    }
+    return change;
+  };
+  // E|n_t - n_(t-1)|^2 = 2 (1 - rho) sigma^2 against 2 sigma^2.
+  EXPECT_NEAR(frame_change(noisy) / frame_change(white), 1 - rho, 0.05);
+  EXPECT_THROW(PerturbPoses(truth, 2.0, 0.01, 3, 1.0), InputError);
+}
+
+// A clothed subject on a coarse lattice (fast), clean depth.
+SyntheticSequenceOptions SmallClothedOptions() {
+  SyntheticSequenceOptions options;
+  options.num_frames = 2;
+  options.subject = ClothedSubjectPreset("skirt");
+  options.subject.voxel_size = 0.02;
+  options.noise = SensorNoisePreset("clean");
+  options.camera = kSmallCamera;
+  options.test_motion = "squat";
+  options.num_test_frames = 2;
+  return options;
+}
+
+TEST(SyntheticSequence, ClothedDepthBackProjectsOntoTheGroundTruthMesh) {
+  const SyntheticSequenceOptions options = SmallClothedOptions();
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(Body(), options, dir);
+  for (const char* name : {"gt/canonical.ply",
+                           "gt/train/000000.ply",
+                           "gt/train/000001.ply",
+                           "gt/test/000000.ply",
+                           "gt/test/000001.ply",
+                           "gt/test_poses.npz"}) {
+    EXPECT_TRUE(std::filesystem::exists(JoinPath(dir, name))) << name;
+  }
+  const TriangleMesh truth = ReadMesh(JoinPath(dir, "gt/train/000001.ply"));
+  const TriangleMesh canonical = ReadMesh(JoinPath(dir, "gt/canonical.ply"));
+  EXPECT_EQ(truth.num_faces(), canonical.num_faces());
+  const MeshDistanceField distance(truth);
+  const Image<uint16_t> depth = ReadDepthPng(JoinPath(dir, "depth/000001.png"));
+  const Eigen::Isometry3d world_from_cam =
+      SyntheticCamFromWorld(options).inverse();
+  int num_points = 0;
+  double max_distance = 0;
+  for (int y = 0; y < depth.height; ++y) {
+    for (int x = 0; x < depth.width; ++x) {
+      if (depth.at(x, y) == 0) continue;
+      const Eigen::Vector3d point =
+          world_from_cam *
+          options.camera.BackProject(x, y, depth.at(x, y) * 0.001);
+      max_distance =
+          std::max(max_distance, distance.ClosestPoint(point).distance);
+      ++num_points;
+    }
+  }
+  EXPECT_GT(num_points, 3000);
+  EXPECT_LT(max_distance, 2e-3);  // Quantisation only (see above).
+
+  // The test motion is another motion: its meshes differ from the training
+  // ones, and its poses are the squat's.
+  const PoseSequence test_poses =
+      ReadPoseSequence(JoinPath(dir, "gt/test_poses.npz"));
+  ASSERT_EQ(test_poses.num_frames(), 2);
+  const PoseSequence squat = MakeProceduralMotion("squat", 2, 90.0);
+  EXPECT_LT((test_poses.poses[1] - squat.poses[1]).norm(), 1e-12);
+  const TriangleMesh test_mesh = ReadMesh(JoinPath(dir, "gt/test/000001.ply"));
+  ASSERT_EQ(test_mesh.num_vertices(), truth.num_vertices());
+  double difference = 0;
+  for (int v = 0; v < truth.num_vertices(); ++v) {
+    difference = std::max(difference,
+                          (test_mesh.vertices[v] - truth.vertices[v]).norm());
+  }
+  EXPECT_GT(difference, 0.1);
+}
+
+TEST(SyntheticSequence, NoisySequenceLoadsThroughTheInputPath) {
+  SyntheticSequenceOptions options = SmallClothedOptions();
+  options.noise = SensorNoisePreset("kinect");
+  options.num_test_frames = 0;
+  options.write_gt_meshes = false;
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(Body(), options, dir);
+  EXPECT_FALSE(std::filesystem::exists(JoinPath(dir, "gt/train")));
+  // As a tool does with --flagfile=DIR/seq.flags.
+  const std::string flagfile = JoinPath(dir, "seq.flags");
+  ASSERT_FALSE(
+      gflags::SetCommandLineOption("flagfile", flagfile.c_str()).empty());
+  const Sequence sequence = OpenSequence(SequenceOptionsFromFlags());
+  EXPECT_EQ(sequence.frames.size(), 2u);
+  EXPECT_EQ(sequence.camera.width, kSmallCamera.width);
+  EXPECT_EQ(sequence.camera.fx, kSmallCamera.fx);
+  ASSERT_EQ(sequence.initial_poses.num_frames(), 2);
+  // The noisy depth still lies near the truth: most pixels within 4 sigma.
+  const Image<uint16_t> depth = ReadDepthPng(sequence.frames[0].depth_path);
+  const Image<uint8_t> mask = ReadMaskPng(sequence.frames[0].mask_path);
+  int person = 0, valid = 0;
+  for (size_t i = 0; i < depth.pixels.size(); ++i) {
+    person += mask.pixels[i] != 0;
+    valid += mask.pixels[i] != 0 && depth.pixels[i] != 0;
+  }
+  EXPECT_GT(person, 3000);
+  EXPECT_GT(valid, 0.8 * person);
+  EXPECT_LT(valid, person);  // Some pixels are missing.
+}
+
+TEST(SyntheticSequence, RendersGivenPoses) {
+  SyntheticSequenceOptions options;
+  options.subject = ClothedSubjectPreset("naked");
+  options.camera = kSmallCamera;
+  options.poses = MakeProceduralMotion("reach", 2, 45.0);
+  options.motion = "moonwalk";  // Ignored with poses.
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(Body(), options, dir);
+  const PoseSequence truth = ReadPoseSequence(JoinPath(dir, "gt_poses.npz"));
+  ASSERT_EQ(truth.num_frames(), 2);
+  EXPECT_EQ(truth.poses[1], options.poses.poses[1]);
+  EXPECT_TRUE(std::filesystem::exists(JoinPath(dir, "depth/000001.png")));
+  EXPECT_FALSE(std::filesystem::exists(JoinPath(dir, "depth/000002.png")));
+}
+
 TEST(SyntheticSequence, UnknownMotionWritesNothing) {
-  const BodyModel body = MakeDefaultBody();
   SyntheticSequenceOptions options;
   options.motion = "moonwalk";
   const std::string dir = JoinPath(MakeTestDir(), "out");
-  EXPECT_THROW(WriteSyntheticSequence(body, options, dir), InputError);
+  EXPECT_THROW(WriteSyntheticSequence(Body(), options, dir), InputError);
+  EXPECT_FALSE(std::filesystem::exists(JoinPath(dir, "seq.flags")));
+}
+
+TEST(SyntheticSequence, TestMotionMustDifferFromTheTrainingMotion) {
+  SyntheticSequenceOptions options = SmallClothedOptions();
+  options.test_motion = options.motion;
+  const std::string dir = JoinPath(MakeTestDir(), "out");
+  EXPECT_THROW(WriteSyntheticSequence(Body(), options, dir), InputError);
   EXPECT_FALSE(std::filesystem::exists(JoinPath(dir, "seq.flags")));
 }
 
