@@ -1,6 +1,6 @@
 # The pina_ceres library, one shared library per module. Bottom to top (a module uses only
 # those listed before it):
-#   util -> field (networks) -> io -> geometry -> body -> data -> deform -> synth -> eval
+#   util -> field (networks) -> io -> geometry -> body -> data -> deform -> synth -> init -> eval
 # cost_functions/ (top level) builds on them, and fit (training, avatars) on
 # cost_functions. pina_ceres::pina_ceres links them all.
 add_subdirectory(util)
@@ -11,6 +11,7 @@ add_subdirectory(body)
 add_subdirectory(data)
 add_subdirectory(deform)
 add_subdirectory(synth)
+add_subdirectory(init)  # Pose initialisation (issue 5); uses cost_functions/pose_residuals.
 add_subdirectory(eval)  # Metrics and the scenario benchmark (issue 4).
 add_subdirectory(fit)  # Uses cost_functions/ (top level) for its terms.
 

@@ -26,3 +26,12 @@ if(PINA_BUILD_TOOLS)
   add_dependencies(tests_eval_tool_test pina_eval pina_bench)
   set_tests_properties(tests_eval_tool_test PROPERTIES LABELS integration)
 endif()
+
+# pina_init end to end on a generated sequence.
+if(PINA_BUILD_TOOLS)
+  pina_add_test(tests_init_tool_test init_tool_test.cc DEPS pina_ceres)
+  target_compile_definitions(tests_init_tool_test PRIVATE
+    PINA_INIT_BINARY="$<TARGET_FILE:pina_init>")
+  add_dependencies(tests_init_tool_test pina_init)
+  set_tests_properties(tests_init_tool_test PROPERTIES LABELS integration)
+endif()

@@ -3,7 +3,6 @@
 // folder, and bad inputs that must fail with one `error: <file>: ...` line,
 // exit status 1 and no output file.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -27,36 +26,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct RunResult {
-  int exit_status = -1;
-  std::string out;
-  std::string err;
-};
-
-RunResult RunTool(const std::string& binary,
-                  const std::string& cwd,
-                  const std::string& arguments) {
-  const std::string out_path = JoinPath(cwd, "stdout.txt");
-  const std::string err_path = JoinPath(cwd, "stderr.txt");
-  const std::string command = "cd '" + cwd + "' && '" + binary + "' " +
-                              arguments + " >'" + out_path + "' 2>'" +
-                              err_path + "'";
-  const int status = std::system(command.c_str());
-  RunResult result;
-  result.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  result.out = ReadFileToString(out_path);
-  result.err = ReadFileToString(err_path);
-  fs::remove(out_path);
-  fs::remove(err_path);
-  return result;
-}
-
-RunResult RunEval(const std::string& cwd, const std::string& arguments) {
+ToolRun RunEval(const std::string& cwd, const std::string& arguments) {
   return RunTool(PINA_EVAL_BINARY, cwd, arguments);
 }
 
 // The bad-input contract: exit 1, one line on stderr starting with `prefix`.
-void ExpectOneLineError(const RunResult& result, const std::string& prefix) {
+void ExpectOneLineError(const ToolRun& result, const std::string& prefix) {
   EXPECT_EQ(result.exit_status, 1);
   EXPECT_EQ(result.err.rfind(prefix, 0), 0u) << result.err;
   EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1)
@@ -70,13 +45,13 @@ TriangleMesh Sphere(double radius) {
 TEST(EvalTool, MeshAgainstItselfIsPerfect) {
   const std::string dir = MakeTestDir();
   WriteMesh(JoinPath(dir, "sphere.ply"), Sphere(0.3));
-  const RunResult result =
+  const ToolRun result =
       RunEval(dir,
               "--pred=sphere.ply --gt=sphere.ply --csv=out/metrics.csv "
               "--num_samples=20000");
   ASSERT_EQ(result.exit_status, 1) << "--csv into a missing folder";
   CreateDirectories(JoinPath(dir, "out"));
-  const RunResult ok =
+  const ToolRun ok =
       RunEval(dir,
               "--pred=sphere.ply --gt=sphere.ply --csv=out/metrics.csv "
               "--num_samples=20000");
@@ -99,7 +74,7 @@ TEST(EvalTool, ScaledSphereAndFoldersMatchedByName) {
   WriteMesh(JoinPath(dir, "pred/a.ply"), Sphere(0.3));
   WriteMesh(JoinPath(dir, "pred/b.ply"), Sphere(0.32));  // Other extension.
   std::ofstream(JoinPath(dir, "gt/notes.txt")) << "ignored";
-  const RunResult result =
+  const ToolRun result =
       RunEval(dir, "--pred=pred --gt=gt --csv=table.csv --num_samples=20000");
   ASSERT_EQ(result.exit_status, 0) << result.err;
   EXPECT_NE(result.out.find("| a.ply | 1.0000 | 0.0000 | 1.0000 | 1.0000 |"),
@@ -134,7 +109,7 @@ TEST(EvalTool, ScaledSphereAndFoldersMatchedByName) {
 
   // A GT mesh without counterpart: the error names the missing file.
   WriteMesh(JoinPath(dir, "gt/c.ply"), Sphere(0.3));
-  const RunResult missing =
+  const ToolRun missing =
       RunEval(dir, "--pred=pred --gt=gt --csv=missing.csv --num_samples=20000");
   ExpectOneLineError(missing, "error: pred/c.ply: no predicted mesh");
   EXPECT_FALSE(fs::exists(JoinPath(dir, "missing.csv")));
@@ -152,7 +127,7 @@ TEST(EvalTool, BadInputsFailWithOneLine) {
       RunEval(dir, "--pred=sphere.ply --gt=empty.ply --csv=x.csv"),
       "error: empty.ply: the mesh has no triangles");
   std::ofstream(JoinPath(dir, "garbage.ply")) << "not a mesh\n";
-  const RunResult garbage =
+  const ToolRun garbage =
       RunEval(dir, "--pred=garbage.ply --gt=sphere.ply --csv=x.csv");
   EXPECT_EQ(garbage.exit_status, 1);
   EXPECT_NE(garbage.err.find("garbage.ply"), std::string::npos) << garbage.err;
@@ -200,7 +175,7 @@ void WriteScenario(const std::string& dir) {
 TEST(BenchTool, WritesTheBaselineTable) {
   const std::string dir = MakeTestDir();
   WriteScenario(JoinPath(dir, "scenarios/tight_clean"));
-  const RunResult result =
+  const ToolRun result =
       RunTool(PINA_BENCH_BINARY,
               dir,
               "--scenarios_dir=scenarios --output=out/table.md "
@@ -227,7 +202,7 @@ TEST(BenchTool, WritesTheBaselineTable) {
           PINA_BENCH_BINARY, dir, "--scenarios_dir=empty --output=out/none.md"),
       "error: empty: no scenario folders");
   CreateDirectories(JoinPath(dir, "avatars"));
-  const RunResult no_meshes =
+  const ToolRun no_meshes =
       RunTool(PINA_BENCH_BINARY,
               dir,
               "--scenarios_dir=scenarios --output=out/avatar.md "

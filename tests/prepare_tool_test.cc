@@ -2,7 +2,6 @@
 // of a wall, person mask = the sphere) described by a flagfile with relative
 // paths, and bad inputs that must fail with one line on stderr and no output.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cmath>
 #include <cstdio>
@@ -33,27 +32,9 @@ constexpr int kHeight = 72;
 constexpr double kFocal = 90.0;
 constexpr int kNumFrames = 3;
 
-struct RunResult {
-  int exit_status = -1;
-  std::string out;
-  std::string err;
-};
-
 // Runs pina_prepare with `arguments` from the folder `cwd`.
-RunResult RunPrepare(const std::string& cwd, const std::string& arguments) {
-  const std::string out_path = JoinPath(cwd, "stdout.txt");
-  const std::string err_path = JoinPath(cwd, "stderr.txt");
-  const std::string command = "cd '" + cwd + "' && '" + PINA_PREPARE_BINARY +
-                              "' " + arguments + " >'" + out_path + "' 2>'" +
-                              err_path + "'";
-  const int status = std::system(command.c_str());
-  RunResult result;
-  result.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  result.out = ReadFileToString(out_path);
-  result.err = ReadFileToString(err_path);
-  fs::remove(out_path);
-  fs::remove(err_path);
-  return result;
+ToolRun RunPrepare(const std::string& cwd, const std::string& arguments) {
+  return RunTool(PINA_PREPARE_BINARY, cwd, arguments);
 }
 
 // seq/{depth,mask}/00000i.png, seq/camera.json, seq/poses.npz, seq/seq.flags.
@@ -117,7 +98,7 @@ TEST(PrepareTool, WritesOnePointCloudPerFrame) {
   const std::string root = MakeTestDir();
   const std::string seq = MakeSequence(root);
   CreateDirectories(JoinPath(root, "elsewhere"));
-  const RunResult result =
+  const ToolRun result =
       RunPrepare(JoinPath(root, "elsewhere"),
                  "--flagfile=../seq/seq.flags --output_dir=../out");
   ASSERT_EQ(result.exit_status, 0) << result.err;
@@ -151,7 +132,7 @@ TEST(PrepareTool, WritesOnePointCloudPerFrame) {
 
 void ExpectFailsCleanly(const std::string& root,
                         const std::string& expected_in_message) {
-  const RunResult result = RunPrepare(
+  const ToolRun result = RunPrepare(
       root, "--flagfile=seq/seq.flags --output_dir=" + JoinPath(root, "out"));
   EXPECT_EQ(result.exit_status, 1) << result.err;
   // Exactly one line on stderr: "error: <file>: ...".
@@ -221,7 +202,7 @@ TEST(PrepareTool, EmptyMaskFailsWithoutPartialOutput) {
   // Frame 2's mask is empty: frames 0 and 1 succeed first but must not be left
   // behind.
   WritePng(JoinPath(seq, "mask/000002.png"), Image<uint8_t>(kWidth, kHeight));
-  const RunResult result = RunPrepare(
+  const ToolRun result = RunPrepare(
       root, "--flagfile=seq/seq.flags --output_dir=" + JoinPath(root, "out"));
   EXPECT_EQ(result.exit_status, 1) << result.err;
   // The flagfile is given relative to the working folder, so is the file in the

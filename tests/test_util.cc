@@ -1,12 +1,35 @@
 #include "tests/test_util.h"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <random>
 
+#include "pina_ceres/util/file.h"
+
 namespace pina {
+
+ToolRun RunTool(const std::string& binary,
+                const std::string& cwd,
+                const std::string& arguments,
+                const std::string& environment) {
+  const std::string out_path = JoinPath(cwd, "stdout.txt");
+  const std::string err_path = JoinPath(cwd, "stderr.txt");
+  const std::string command = "cd '" + cwd + "' && " + environment + " '" +
+                              binary + "' " + arguments + " >'" + out_path +
+                              "' 2>'" + err_path + "'";
+  const int status = std::system(command.c_str());
+  ToolRun result;
+  result.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  result.out = ReadFileToString(out_path);
+  result.err = ReadFileToString(err_path);
+  std::filesystem::remove(out_path);
+  std::filesystem::remove(err_path);
+  return result;
+}
 
 std::string MakeTestDir() {
   const testing::TestInfo* info =
@@ -37,7 +60,8 @@ Eigen::MatrixXd NumericJacobian(
   return jacobian;
 }
 
-double RelativeError(const Eigen::MatrixXd& actual, const Eigen::MatrixXd& expected) {
+double RelativeError(const Eigen::MatrixXd& actual,
+                     const Eigen::MatrixXd& expected) {
   return (actual - expected).norm() / std::max(1e-12, expected.norm());
 }
 

@@ -1,5 +1,5 @@
-// Helpers shared by tests: scratch folders, input-error messages and
-// central-difference Jacobians.
+// Helpers shared by tests: scratch folders, input-error messages, running a
+// tool, and central-difference Jacobians.
 #ifndef PINA_CERES_TESTS_TEST_UTIL_H_
 #define PINA_CERES_TESTS_TEST_UTIL_H_
 
@@ -19,7 +19,8 @@ namespace pina {
 std::string MakeTestDir();
 
 // ||actual - expected||_F / max(||expected||_F, 1e-12).
-double RelativeError(const Eigen::MatrixXd& actual, const Eigen::MatrixXd& expected);
+double RelativeError(const Eigen::MatrixXd& actual,
+                     const Eigen::MatrixXd& expected);
 
 // A rows x cols matrix of N(0, sigma^2) entries, deterministic for `seed`.
 Eigen::MatrixXd RandomMatrix(int rows, int cols, double sigma, uint64_t seed);
@@ -36,6 +37,21 @@ std::string InputErrorMessage(const Function& function) {
   ADD_FAILURE() << "no InputError thrown";
   return "";
 }
+
+// What a tool run printed and returned.
+struct ToolRun {
+  int exit_status = -1;  // -1 when the process did not exit normally.
+  std::string out;
+  std::string err;
+};
+
+// Runs `binary` with `arguments` (one shell-quoted string) from the folder
+// `cwd`, capturing stdout and stderr through files in `cwd`. `environment`
+// (e.g. "OMP_NUM_THREADS=1") prefixes the command.
+ToolRun RunTool(const std::string& binary,
+                const std::string& cwd,
+                const std::string& arguments,
+                const std::string& environment = "");
 
 // Central-difference Jacobian of f: R^n -> R^m at x, with step h.
 Eigen::MatrixXd NumericJacobian(

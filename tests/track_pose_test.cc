@@ -10,7 +10,6 @@
 // conditioned on the pose: pretraining sees the canonical pose only, so the
 // conditioning would change the shape arbitrarily with the tracked pose.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <Eigen/Geometry>
@@ -125,20 +124,8 @@ PoseVector PerturbPose(const BodyPoser& poser,
   return perturbed;
 }
 
-struct RunResult {
-  int exit_status = -1;
-  std::string err;
-};
-
-RunResult RunTrackPose(const std::string& dir, const std::string& arguments) {
-  const std::string err_path = JoinPath(dir, "stderr.txt");
-  const std::string command = "cd '" + dir + "' && '" + TRACK_POSE_BINARY +
-                              "' " + arguments + " 2>'" + err_path + "'";
-  const int status = std::system(command.c_str());
-  RunResult result;
-  result.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  result.err = ReadFileToString(err_path);
-  return result;
+ToolRun RunTrackPose(const std::string& dir, const std::string& arguments) {
+  return RunTool(TRACK_POSE_BINARY, dir, arguments);
 }
 
 class TrackPoseTest : public ::testing::Test {
@@ -301,7 +288,7 @@ TEST_F(TrackPoseTest, RecoversAPerturbedPose) {
   ASSERT_GT(num_pixels_, 3000);
   EXPECT_LT(num_off_surface_, 0.02 * num_pixels_);
   const Clock::time_point start = Clock::now();
-  const RunResult run =
+  const ToolRun run =
       RunTrackPose(*dir_,
                    "--avatar=avatar.avatar --depth=depth.png --mask=mask.png "
                    "--intrinsics=camera.json --init_poses=init.npz --frame=1 "
@@ -350,7 +337,7 @@ TEST_F(TrackPoseTest, RecoversAPerturbedPose) {
 // A frame the pose file does not have: exit status 1 with the reason, and no
 // output.
 TEST_F(TrackPoseTest, RejectsAFrameOutsideThePoseFile) {
-  const RunResult run = RunTrackPose(
+  const ToolRun run = RunTrackPose(
       *dir_,
       "--avatar=avatar.avatar --depth=depth.png --intrinsics=camera.json "
       "--init_poses=init.npz --frame=2 --output=bad.npz");

@@ -1,0 +1,249 @@
+// Pose initialisation: fits the body model to every frame of a depth sequence
+// with Ceres (paper Sec. 3.2, "Initialization"), producing the initial poses
+// and the shared shape that the avatar fit starts from.
+//
+// Per frame and per outer iteration (correspondences are refreshed between
+// solves, each solve is a few Levenberg-Marquardt iterations):
+//   * point-to-surface: every sampled observed point to its closest point on
+//     the posed body (a BodyPoint inside the triangle, so it moves with the
+//     pose), PointDistanceCost along the body's pseudo-normal;
+//   * body-to-observation: body vertices facing the camera and not occluded
+//     (decided by a depth render of the current body) to their nearest
+//     observed point;
+//   * silhouette: the same visible vertices projected into the mask's distance
+//     transform;
+//   * 2D keypoints (optional, OpenPose BODY_25), confidence weighted;
+//   * pose prior (init/pose_prior.h), shape prior, and temporal smoothness to
+//     the neighbouring frames (cost_functions/pose_residuals.h).
+// Data terms are means over their samples (ScaledLoss with 1 / count) under a
+// Cauchy loss; pixel residuals are converted to metres at the body's depth.
+// Observed points outside the body (clothing) pull less once a fit is near
+// its solution (BodyFitOptions::clothing_aware).
+//
+// Sequence schedule: frame 0 from the given pose, or automatically (upright,
+// facing the camera, at the cloud's centroid, the best of `num_yaw_candidates`
+// rotations about the vertical, with a bias towards facing the camera); then
+// the shape on frame 0; then tracking, each frame from the previous one
+// (extrapolated), a frame whose fit error jumps re-initialised from the
+// natural pose and then automatically; then every frame refined in parallel
+// against its tracked neighbours; finally all frames and the shared shape
+// jointly. Frames whose fit error exceeds max_fit_rms, or with too few points
+// near the body (min_inlier_fraction), are reported (LOG(WARNING)) and marked
+// invalid.
+//
+// Frames: the body is posed in the "world" frame; `cam_from_world` maps it to
+// the camera (x right, y down, z forward). The world's up direction is taken
+// to be the camera's -y.
+#ifndef PINA_CERES_INIT_BODY_FITTER_H_
+#define PINA_CERES_INIT_BODY_FITTER_H_
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pina_ceres/body/body_model.h"
+#include "pina_ceres/body/motion.h"
+#include "pina_ceres/geometry/camera.h"
+#include "pina_ceres/init/body_fit_model.h"
+#include "pina_ceres/init/body_fit_residuals.h"
+#include "pina_ceres/init/keypoints.h"
+#include "pina_ceres/init/pose_prior.h"
+#include "pina_ceres/io/image_io.h"
+
+namespace pina {
+
+struct BodyFitOptions {
+  // Observation sampling.
+  int max_points = 1000;           // Observed points per frame.
+  int max_visible_vertices = 600;  // Body-to-observation / silhouette samples.
+  double occlusion_tolerance = 0.02;    // Metres behind the rendered depth.
+  double max_neighbor_distance = 0.15;  // Body-to-observation search radius.
+  int visibility_render_width = 320;    // Visibility render size (scaled).
+
+  // Term weights (costs are means of squared metres) and robust scales.
+  double point_to_surface_weight = 1.0;
+  double body_to_observation_weight = 0.5;
+  double silhouette_weight = 0.5;
+  double keypoint_weight = 0.5;
+  double tangent_weight = 0.0;  // PointDistanceCost's (0: point-to-plane).
+  double robust_scale = 0.02;   // Cauchy scale, metres.
+  // Clothing-aware iterations (all but the first outer iteration of a
+  // tracking solve, and the refinement and joint passes, when the fit is near
+  // its solution) treat observed points outside the body differently: beyond
+  // clothing_margin (metres, along the body normal; <= 0: no limit) they are
+  // left out (loose clothing, hair, flying pixels); closer ones get
+  // outside_weight (PointDistanceCost's) and a Cauchy scale of
+  // outside_robust_scale (decided when the correspondence is made), so points
+  // within a few millimetres (noise) still pull and the pull of points further
+  // out (clothing) fades. The first iteration treats all points alike so that
+  // limbs that moved since the previous frame are attracted. Off: every
+  // iteration treats all points alike (best for a naked or skin-tight
+  // subject, whose shape the asymmetric weighting biases towards a thinner
+  // body).
+  bool clothing_aware = true;
+  double outside_weight = 0.3;
+  double outside_robust_scale = 0.006;
+  double clothing_margin = 0.03;
+  double min_keypoint_confidence = 0.1;
+  PosePriorWeights pose_prior = {0.005, 1.0};
+  double shape_prior_weight = 0.003;
+  double temporal_rotation_weight = 0.01;     // Per radian.
+  double temporal_translation_weight = 0.05;  // Per metre.
+
+  // Schedule.
+  int num_yaw_candidates = 8;
+  // Tie-break towards facing the camera: a candidate's cost is multiplied by
+  // 1 + facing_bias (1 - cos(yaw)) / 2 (yaw 0 = facing the camera), so a
+  // person seen from the back must fit clearly better to be chosen (front and
+  // back views of a clothed body fit almost equally well).
+  double facing_bias = 0.3;
+  int search_outer_iterations = 2;
+  int search_inner_iterations = 6;
+  int outer_iterations = 3;
+  int inner_iterations = 8;
+  int refine_outer_iterations = 1;
+  int joint_outer_iterations = 2;
+  int joint_inner_iterations = 8;
+  int joint_max_points = 500;  // Per frame, in the joint pass.
+  bool fit_shape = true;
+  bool refine_in_parallel = true;
+  bool joint_pass = true;
+  // A frame whose fit error (FitRms) exceeds max(reinit_min_rms,
+  // reinit_factor x the mean of the frames tracked so far) is re-initialised
+  // (from the natural pose, then by the yaw search); above max_fit_rms it is
+  // invalid.
+  double reinit_min_rms = 0.008;
+  double reinit_factor = 1.5;
+  double max_fit_rms = 0.03;
+  // ... and at least this fraction of the observed points must lie within
+  // clothing_margin of the body surface (otherwise the capped distances of a
+  // body placed in a cloud it does not explain would look acceptable).
+  double min_inlier_fraction = 0.35;
+  double fit_error_fraction = 0.9;
+  int num_threads = 0;  // 0: NumThreads().
+  bool verbose = true;  // Progress and per-frame errors on LOG(INFO).
+};
+
+// One frame's observation, in the world frame.
+struct FrameObservation {
+  std::string name;  // For messages (the depth file).
+  std::vector<Eigen::Vector3d> points;
+  std::shared_ptr<const MaskDistanceMap> mask_distance;
+  bool has_keypoints = false;
+  Keypoints2d keypoints;
+};
+
+// Back-projected depth (camera frame) to an observation: up to `max_points`
+// points drawn without replacement (deterministic for `seed`) moved to the
+// world frame, and the distance transform of `mask` (or, when null, of the
+// pixels with a valid depth). Throws InputError naming `name` for a frame
+// without points.
+FrameObservation MakeFrameObservation(
+    const std::string& name,
+    const std::vector<Eigen::Vector3d>& points_in_camera,
+    const std::vector<Eigen::Vector2i>& pixels,
+    const Image<uint8_t>* mask,
+    const CameraIntrinsics& camera,
+    const Eigen::Isometry3d& cam_from_world,
+    int max_points,
+    uint64_t seed);
+
+struct FramePose {
+  PoseVector pose = PoseVector::Zero();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+};
+
+struct BodyFitResult {
+  PoseSequence poses;  // betas: kFitBetas values (or the model's count).
+  std::vector<bool> valid;
+  std::vector<double> fit_rms;  // Metres, observed points to the body.
+  std::vector<double> inlier_fraction;
+  double first_frame_seconds = 0;
+  double total_seconds = 0;
+};
+
+class BodyFitter {
+ public:
+  // Keeps references to `body`, which must outlive the fitter.
+  BodyFitter(const BodyModel& body,
+             const CameraIntrinsics& camera,
+             const Eigen::Isometry3d& cam_from_world,
+             const BodyFitOptions& options);
+
+  // Fits every frame. `first_pose` (may be null): the user's start for frame
+  // 0; `initial_betas` (may be empty): the starting shape.
+  BodyFitResult Fit(const std::vector<FrameObservation>& frames,
+                    const FramePose* first_pose,
+                    const Eigen::VectorXd& initial_betas) const;
+
+  // Building blocks (also used by the tests).
+  // Automatic start: the best of the yaw candidates after a short fit.
+  // `body_pose` supplies joints 1..23 (NaturalPose() for a cold start).
+  FramePose AutomaticStart(const FrameObservation& frame,
+                           const PoseVector& body_pose,
+                           const BetasVector& betas) const;
+  // Fits one frame in place; `neighbors` (may be empty) are held fixed and
+  // pull through temporal smoothness. Outer iterations from
+  // `first_margin_iteration` on apply the clothing margin. Returns the final
+  // Ceres cost.
+  double FitFrame(const FrameObservation& frame,
+                  const std::vector<const FramePose*>& neighbors,
+                  int outer_iterations,
+                  int inner_iterations,
+                  int first_margin_iteration,
+                  bool fit_shape,
+                  int num_threads,
+                  FramePose* pose,
+                  BetasVector* betas) const;
+  // All frames and the shape together; frames with use[f] false are skipped.
+  void FitJointly(const std::vector<FrameObservation>& frames,
+                  const std::vector<bool>& use,
+                  std::vector<FramePose>* poses,
+                  BetasVector* betas) const;
+  // The fit error (metres): RMS distance of the frame's points to the posed
+  // body over the fit_error_fraction closest points (flying pixels), with
+  // distances outside the body capped at clothing_margin when clothing_aware
+  // (loose clothing).
+  // `inlier_fraction` (may be null): the fraction of the points within
+  // clothing_margin of the surface.
+  double FitRms(const FrameObservation& frame,
+                const FramePose& pose,
+                const BetasVector& betas,
+                double* inlier_fraction = nullptr) const;
+
+  const BodyFitModel& fit_model() const { return fit_model_; }
+
+ private:
+  struct ProblemParts;
+  // Adds the data terms of `frame` at its current parameters to `parts`:
+  // the first `max_points` observed points (a random subset) and up to
+  // `max_visible` visible vertices. `clothing_aware`: observations more than
+  // clothing_margin outside the body are skipped and those outside get the
+  // outside weight and robust scale; otherwise all are treated alike.
+  void AddDataTerms(const FrameObservation& frame,
+                    int max_points,
+                    int max_visible,
+                    bool near_solution,
+                    FramePose* pose,
+                    BetasVector* betas,
+                    ProblemParts* parts) const;
+  void AddPrior(FramePose* pose, ProblemParts* parts) const;
+  int Threads(int requested) const;
+
+  const BodyModel& body_;
+  BodyFitModel fit_model_;
+  CameraIntrinsics camera_;
+  Eigen::Isometry3d cam_from_world_;
+  BodyFitOptions options_;
+  std::array<Body25Source, kNumBody25Keypoints> keypoint_sources_;
+  std::array<std::unique_ptr<BodyPoint>, kNumBody25Keypoints> keypoint_points_;
+};
+
+}  // namespace pina
+
+#endif  // PINA_CERES_INIT_BODY_FITTER_H_

@@ -1,0 +1,255 @@
+// pina_init: pose initialisation, fits the body model to every depth frame of
+// a sequence (pina_ceres/init/body_fitter.h).
+//
+//   pina_init --flagfile=seq.flags --output_dir=OUT [--keypoints_dir=DIR]
+//             [--body_model=smpl.npz] [--cam_from_world=r11,...,t3]
+//
+// writes OUT/init_poses.npz (poses (N, 72), trans (N, 3), betas (B,) as read
+// by ReadPoseSequence, plus valid (N,) uint8 and fit_rms (N,) metres),
+// OUT/meshes/NNNNNN.ply (the posed body of every frame, world coordinates,
+// NNNNNN = the frame index) and OUT/pina_init.log. Every frame is loaded and
+// checked before fitting, so input errors end the tool before any output.
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "pina_ceres/body/body_model.h"
+#include "pina_ceres/data/rgbd_frame.h"
+#include "pina_ceres/data/sequence.h"
+#include "pina_ceres/data/sequence_flags.h"
+#include "pina_ceres/init/body_fitter.h"
+#include "pina_ceres/init/keypoints.h"
+#include "pina_ceres/io/image_io.h"
+#include "pina_ceres/io/npz.h"
+#include "pina_ceres/synth/synthetic_sequence.h"
+#include "pina_ceres/util/error.h"
+#include "pina_ceres/util/file.h"
+#include "pina_ceres/util/parallel.h"
+#include "pina_ceres/util/tool_main.h"
+
+DEFINE_string(output_dir,
+              "",
+              "Folder for init_poses.npz, meshes/ and pina_init.log.");
+DEFINE_string(
+    keypoints_dir,
+    "",
+    "Optional OpenPose BODY_25 JSON files, <depth stem>_keypoints.json "
+    "(pixels of the depth camera).");
+DEFINE_string(cam_from_world,
+              "",
+              "12 comma-separated values, the camera-from-world transform "
+              "[R | t] row by row (world y up); empty: pina_synth's camera.");
+DEFINE_int32(max_points,
+             pina::BodyFitOptions().max_points,
+             "Observed points per frame.");
+DEFINE_double(max_fit_rms,
+              pina::BodyFitOptions().max_fit_rms,
+              "Fit error (metres, RMS of the 90% closest points) above which a "
+              "frame is re-initialised and finally marked invalid.");
+DEFINE_bool(fit_shape, true, "Fit the shared shape coefficients.");
+DEFINE_int32(num_yaw_candidates,
+             pina::BodyFitOptions().num_yaw_candidates,
+             "Rotations about the vertical tried by the automatic start.");
+DEFINE_bool(clothing_aware,
+            pina::BodyFitOptions().clothing_aware,
+            "Let the body sit inside loose clothing (points outside the body "
+            "pull less); off for naked or skin-tight subjects.");
+DEFINE_double(shape_prior_weight,
+              pina::BodyFitOptions().shape_prior_weight,
+              "Weight of the shape prior (per unit of beta); lower it (e.g. "
+              "0.001) for clean depth of a naked subject.");
+DEFINE_bool(use_init_poses,
+            true,
+            "With --init_poses: start frame 0 from its first pose and shape "
+            "(otherwise the automatic start).");
+
+namespace pina {
+namespace {
+
+Eigen::Isometry3d CamFromWorld() {
+  if (FLAGS_cam_from_world.empty()) {
+    return SyntheticCamFromWorld(SyntheticSequenceOptions());
+  }
+  std::vector<double> values;
+  std::stringstream stream(FLAGS_cam_from_world);
+  std::string item;
+  while (std::getline(stream, item, ',')) {
+    try {
+      size_t used = 0;
+      values.push_back(std::stod(item, &used));
+      PINA_INPUT_CHECK(used == item.size(),
+                       "--cam_from_world: '",
+                       item,
+                       "' is not a number");
+    } catch (const std::logic_error&) {
+      throw InputError(
+          StrCat("--cam_from_world: '", item, "' is not a number"));
+    }
+  }
+  PINA_INPUT_CHECK(values.size() == 12,
+                   "--cam_from_world: expected 12 values, got ",
+                   values.size());
+  Eigen::Isometry3d cam_from_world = Eigen::Isometry3d::Identity();
+  cam_from_world.matrix().topRows<3>() =
+      Eigen::Map<const Eigen::Matrix<double, 3, 4, Eigen::RowMajor>>(
+          values.data());
+  const Eigen::Matrix3d r = cam_from_world.linear();
+  PINA_INPUT_CHECK(
+      (r * r.transpose() - Eigen::Matrix3d::Identity()).norm() < 1e-4 &&
+          r.determinant() > 0,
+      "--cam_from_world: the 3x3 part is not a rotation");
+  return cam_from_world;
+}
+
+std::string MeshName(int frame_index) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d.ply", frame_index);
+  return name;
+}
+
+int Run() {
+  const SequenceOptions options = SequenceOptionsFromFlags();
+  PINA_INPUT_CHECK(!options.output_dir.empty(),
+                   "no output folder given (--output_dir)");
+  PINA_INPUT_CHECK(FLAGS_max_points > 0, "--max_points must be positive");
+  const Sequence sequence = OpenSequence(options);
+  const Eigen::Isometry3d cam_from_world = CamFromWorld();
+  const std::string keypoints_dir = ResolveFlagPath("keypoints_dir");
+  if (!keypoints_dir.empty()) {
+    RequireDirectory(keypoints_dir, "keypoints folder");
+  }
+  const BodyModel body = LoadBodyModelOrDefault(options.body_model_path);
+
+  // Load and check every frame first: errors end the tool before any output.
+  const int num_frames = static_cast<int>(sequence.frames.size());
+  std::vector<FrameObservation> frames(num_frames);
+  ParallelFor(0, num_frames, [&](int64_t f) {
+    const SequenceFrame& frame = sequence.frames[f];
+    const BackProjectedDepth depth = LoadRgbdPoints(
+        frame.depth_path, frame.mask_path, sequence.camera, options.depth);
+    Image<uint8_t> mask;
+    if (!frame.mask_path.empty()) mask = ReadMaskPng(frame.mask_path);
+    frames[f] = MakeFrameObservation(frame.depth_path,
+                                     depth.points,
+                                     depth.pixels,
+                                     frame.mask_path.empty() ? nullptr : &mask,
+                                     sequence.camera,
+                                     cam_from_world,
+                                     FLAGS_max_points,
+                                     1 + frame.index);
+    if (!keypoints_dir.empty()) {
+      frames[f].keypoints = ReadOpenPoseKeypoints(
+          OpenPoseKeypointsPath(keypoints_dir, frame.depth_path));
+      frames[f].has_keypoints = true;
+    }
+  });
+
+  CreateDirectories(options.output_dir);
+  LogToFile(JoinPath(options.output_dir, "pina_init.log"));
+  LOG(INFO) << "pina_init: " << num_frames << " frames from "
+            << options.depth_dir << ", body " << body.source << " ("
+            << body.num_vertices() << " vertices), "
+            << (keypoints_dir.empty() ? "no keypoints"
+                                      : "keypoints from " + keypoints_dir)
+            << ", " << NumThreads() << " threads";
+
+  BodyFitOptions fit_options;
+  fit_options.max_points = FLAGS_max_points;
+  fit_options.max_fit_rms = FLAGS_max_fit_rms;
+  fit_options.fit_shape = FLAGS_fit_shape;
+  fit_options.num_yaw_candidates = FLAGS_num_yaw_candidates;
+  fit_options.clothing_aware = FLAGS_clothing_aware;
+  PINA_INPUT_CHECK(FLAGS_shape_prior_weight >= 0,
+                   "--shape_prior_weight must not be negative");
+  fit_options.shape_prior_weight = FLAGS_shape_prior_weight;
+  const BodyFitter fitter(body, sequence.camera, cam_from_world, fit_options);
+  FramePose first;
+  Eigen::VectorXd initial_betas;
+  const bool user_start =
+      FLAGS_use_init_poses && sequence.initial_poses.num_frames() > 0;
+  if (user_start) {
+    first.pose = sequence.initial_poses.poses[0];
+    first.translation = sequence.initial_poses.translations[0];
+    initial_betas = sequence.initial_poses.betas;
+    LOG(INFO) << "frame 0 starts from " << options.init_poses_path;
+  }
+  const BodyFitResult result =
+      fitter.Fit(frames, user_start ? &first : nullptr, initial_betas);
+
+  // Outputs: meshes, then the poses file (written last: its presence means
+  // the folder is complete).
+  const std::string mesh_dir = JoinPath(options.output_dir, "meshes");
+  CreateDirectories(mesh_dir);
+  const BodyPoser poser(body, result.poses.betas);
+  for (int f = 0; f < num_frames; ++f) {
+    WriteMesh(
+        JoinPath(mesh_dir, MeshName(sequence.frames[f].index)),
+        poser.PosedMesh(result.poses.poses[f], result.poses.translations[f]));
+  }
+  const std::string poses_path = JoinPath(options.output_dir, "init_poses.npz");
+  NpzArchive arrays;
+  NpyArray& poses = arrays["poses"];
+  poses.shape = {num_frames, kNumPoseParameters};
+  NpyArray& trans = arrays["trans"];
+  trans.shape = {num_frames, 3};
+  NpyArray& valid = arrays["valid"];
+  valid.shape = {num_frames};
+  valid.dtype = "|u1";
+  NpyArray& fit_rms = arrays["fit_rms"];
+  fit_rms.shape = {num_frames};
+  int num_valid = 0;
+  for (int f = 0; f < num_frames; ++f) {
+    for (int k = 0; k < kNumPoseParameters; ++k) {
+      poses.values.push_back(result.poses.poses[f][k]);
+    }
+    for (int k = 0; k < 3; ++k) {
+      trans.values.push_back(result.poses.translations[f][k]);
+    }
+    valid.values.push_back(result.valid[f] ? 1 : 0);
+    fit_rms.values.push_back(result.fit_rms[f]);
+    num_valid += result.valid[f];
+  }
+  NpyArray& betas = arrays["betas"];
+  betas.shape = {result.poses.betas.size()};
+  betas.values.assign(result.poses.betas.data(),
+                      result.poses.betas.data() + result.poses.betas.size());
+  WriteNpz(poses_path, arrays);
+
+  double rms_sum = 0;
+  for (double rms : result.fit_rms) rms_sum += rms;
+  LOG(INFO) << "total: " << num_valid << " of " << num_frames
+            << " frames fitted, mean fit rms " << 1e3 * rms_sum / num_frames
+            << " mm, " << result.total_seconds << " s ("
+            << (num_frames > 1
+                    ? (result.total_seconds - result.first_frame_seconds) /
+                          (num_frames - 1)
+                    : result.total_seconds)
+            << " s per frame after the first); wrote " << poses_path;
+  for (int f = 0; f < num_frames; ++f) {
+    if (!result.valid[f]) {
+      std::printf("invalid frame %d (%s): fit rms %.1f mm\n",
+                  sequence.frames[f].index,
+                  sequence.frames[f].depth_path.c_str(),
+                  1e3 * result.fit_rms[f]);
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace pina
+
+int main(int argc, char** argv) {
+  return pina::RunTool(
+      argc,
+      argv,
+      "pina_init --flagfile=seq.flags --output_dir=OUT [--keypoints_dir=DIR]\n"
+      "Fits the body model to every depth frame; writes OUT/init_poses.npz "
+      "and the posed bodies OUT/meshes/NNNNNN.ply.",
+      pina::Run);
+}
