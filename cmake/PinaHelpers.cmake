@@ -1,10 +1,12 @@
 include(GNUInstallDirs)
 
-# pina_add_module(NAME [DEPS targets...] [PRIVATE_DEPS targets...] [PRIVATE_INCLUDES dirs...])
+# pina_add_module(NAME [DEPS targets...] [PRIVATE_DEPS targets...] [PRIVATE_INCLUDES dirs...]
+#                  [TEST_DEPS targets...])
 # Builds the non-test *.cc of the current folder into the shared library pina_ceres_NAME
-# (exported as pina_ceres::NAME) and every NAME/*_test.cc into a ctest target NAME_FOO_test.
+# (exported as pina_ceres::NAME) and every NAME/*_test.cc into a ctest target NAME_FOO_test
+# (linked with the library and TEST_DEPS, e.g. a module the tests use to make their data).
 function(pina_add_module name)
-  cmake_parse_arguments(ARG "" "" "DEPS;PRIVATE_DEPS;PRIVATE_INCLUDES" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "DEPS;PRIVATE_DEPS;PRIVATE_INCLUDES;TEST_DEPS" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
   list(FILTER sources EXCLUDE REGEX "_test\\.cc$")
   set(target pina_ceres_${name})
@@ -49,7 +51,7 @@ function(pina_add_module name)
     file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
     foreach(test_source ${tests})
       get_filename_component(test_name ${test_source} NAME_WE)
-      pina_add_test(${name}_${test_name} ${test_source} DEPS ${target})
+      pina_add_test(${name}_${test_name} ${test_source} DEPS ${target} ${ARG_TEST_DEPS})
       set_tests_properties(${name}_${test_name} PROPERTIES LABELS ${name})
     endforeach()
   endif()
