@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <utility>
 
 #include "pina_ceres/deform/canonical_skeleton.h"
 #include "pina_ceres/util/error.h"
@@ -261,11 +262,12 @@ std::vector<int64_t> SpatialOrder(const Eigen::Matrix3Xd& deformed) {
     }
     keys[p] = code;
   }
+  // Sorted as (key, index) pairs: no indirect load per comparison.
+  std::vector<std::pair<uint64_t, int64_t>> keyed(n);
+  for (int64_t p = 0; p < n; ++p) keyed[p] = {keys[p], p};
+  std::sort(keyed.begin(), keyed.end());
   std::vector<int64_t> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
-    return keys[a] < keys[b];
-  });
+  for (int64_t p = 0; p < n; ++p) order[p] = keyed[p].second;
   return order;
 }
 
@@ -274,6 +276,8 @@ std::vector<int64_t> SpatialOrder(const Eigen::Matrix3Xd& deformed) {
 // the CPU overlaps their memory latency (one candidate at a time is a chain
 // of dependent cache misses and ran 1.4x slower).
 constexpr int kGridGroupPoints = 8;
+// Groups per unit of work dealt to a thread (see SearchGrid).
+constexpr int64_t kBlockGroups = 4;
 
 void SearchGrid(
     const BlendedGridSkinning& skinning,
@@ -288,7 +292,7 @@ void SearchGrid(
   const int64_t num_groups =
       (num_points + kGridGroupPoints - 1) / kGridGroupPoints;
   const std::vector<int64_t> order = SpatialOrder(deformed);
-  ParallelFor(0, num_groups, [&](int64_t group) {
+  const auto search_group = [&](int64_t group) {
     const int64_t first = group * kGridGroupPoints;
     const int num_group_points = static_cast<int>(
         std::min<int64_t>(kGridGroupPoints, num_points - first));
@@ -306,52 +310,83 @@ void SearchGrid(
     Eigen::Vector3d steps[kGridGroupPoints * kNumJoints];
     Eigen::Vector3d proposals[kGridGroupPoints * kNumJoints];
     BlendedGridSkinning::Located located[kGridGroupPoints * kNumJoints];
+    // Weight derivatives for the exact start Jacobians only.
+    BlendedGridSkinning::StencilDerivatives
+        derivatives[kGridGroupPoints * kNumJoints];
     for (int c = 0; c < count; ++c) {
       const Eigen::Matrix<double, 3, 4>& inverse =
           inverse_bones[options.start_bones[c % k]];
       proposals[c] = inverse.leftCols<3>() * targets[c / k] + inverse.col(3);
-      skinning.Locate(proposals[c].data(), exact, &located[c]);
+      skinning.Locate(
+          proposals[c].data(), &located[c], exact ? &derivatives[c] : nullptr);
     }
-    int active = 0;
+    // The active candidates, in increasing order, compacted after every
+    // iteration (a skip test per finished candidate mispredicts).
+    int active[kGridGroupPoints * kNumJoints];
+    int num_active = 0;
     for (int c = 0; c < count; ++c) {
       skinning.DeformLocated(located[c],
                              proposals[c].data(),
                              y.data(),
                              exact ? &jacobian : nullptr,
-                             &rotation);
+                             &rotation,
+                             exact ? &derivatives[c] : nullptr);
       Start(proposals[c],
             y - targets[c / k],
             exact ? SafeInverse(jacobian, &rotation)
                   : SafeInverse(rotation, nullptr),
             limits,
             &states[c]);
-      active += states[c].active ? 1 : 0;
+      active[num_active] = c;
+      num_active += states[c].active ? 1 : 0;
     }
     // Two passes per iteration: all steps first, prefetching the nodes each
     // will read, then the evaluations (their loads are then in flight or in
-    // L1 instead of one dependent miss after another).
-    while (active > 0) {
-      for (int c = 0; c < count; ++c) {
-        if (!states[c].active) continue;
-        steps[c] = Step(states[c]);
-        proposals[c] = states[c].x + steps[c];
-        skinning.Locate(proposals[c].data(), false, &located[c]);
+    // L1 instead of one dependent miss after another). The scratch arrays
+    // are indexed by active slot, so they stay dense.
+    while (num_active > 0) {
+      for (int a = 0; a < num_active; ++a) {
+        const BroydenState& state = states[active[a]];
+        steps[a] = Step(state);
+        proposals[a] = state.x + steps[a];
+        skinning.Locate(proposals[a].data(), &located[a]);
       }
-      active = 0;
-      for (int c = 0; c < count; ++c) {
+      int still_active = 0;
+      for (int a = 0; a < num_active; ++a) {
+        const int c = active[a];
         BroydenState& state = states[c];
-        if (!state.active) continue;
         skinning.DeformLocated(
-            located[c], proposals[c].data(), y.data(), nullptr, nullptr);
-        Accept(steps[c], y - targets[c / k], limits, &state);
-        active += state.active ? 1 : 0;
+            located[a], proposals[a].data(), y.data(), nullptr, nullptr);
+        Accept(steps[a], y - targets[c / k], limits, &state);
+        active[still_active] = c;
+        still_active += state.active ? 1 : 0;
       }
+      num_active = still_active;
     }
     for (int c = 0; c < count; ++c) {
       Store(states[c], points[c / k] * k + c % k, result);
     }
     for (int p = 0; p < num_group_points; ++p) {
       MarkDuplicates(points[p], options.duplicate_distance, result);
+    }
+  };
+  // Blocks of groups dealt round robin to the threads: ParallelFor's static
+  // schedule would give each thread one contiguous stretch of the Morton
+  // order, i.e. one region of the body, and regions differ in iterations
+  // (bench GridBoxed: 35 % / 65 % of the evaluations on 2 threads; dealt in
+  // blocks, 50 % / 50 %).
+  // Item i of thread t (static: items [t m, (t + 1) m)) is block
+  // (i - t m) T + t; blocks past the end are skipped.
+  const int64_t num_threads = std::max(NumThreads(), 1);
+  const int64_t num_blocks = (num_groups + kBlockGroups - 1) / kBlockGroups;
+  const int64_t blocks_per_thread =
+      (num_blocks + num_threads - 1) / num_threads;
+  ParallelFor(0, blocks_per_thread * num_threads, [&](int64_t item) {
+    const int64_t block =
+        (item % blocks_per_thread) * num_threads + item / blocks_per_thread;
+    const int64_t end = std::min((block + 1) * kBlockGroups, num_groups);
+    for (int64_t group = block * kBlockGroups; group < end; ++group) {
+      search_group(group);
     }
   });
 }

@@ -93,22 +93,24 @@ class BlendedGridSkinning : public ForwardSkinning {
                           Eigen::Matrix3d* blended_rotation) const;
   // DeformPoint in two halves, for the search loop: Locate finds the cell and
   // starts loading its nodes; DeformLocated, called once the loads of other
-  // points are in flight too, blends them. The Jacobian needs a Located with
-  // derivatives.
+  // points are in flight too, blends them. The Jacobian needs the weight
+  // derivatives from Locate (kept apart from Located: the search iterates
+  // without them, and a smaller Located leaves L1 to the prefetched nodes).
   struct Located {
     int64_t corners[8];
     double weights[8];
-    double derivatives[3][8];
-    bool has_derivatives = false;
   };
+  using StencilDerivatives = double[3][8];
   inline void Locate(const double* canonical,
-                     bool with_derivatives,
-                     Located* located) const;
-  inline void DeformLocated(const Located& located,
-                            const double* canonical,
-                            double* deformed,
-                            Eigen::Matrix3d* jacobian,
-                            Eigen::Matrix3d* blended_rotation) const;
+                     Located* located,
+                     StencilDerivatives* derivatives = nullptr) const;
+  inline void DeformLocated(
+      const Located& located,
+      const double* canonical,
+      double* deformed,
+      Eigen::Matrix3d* jacobian,
+      Eigen::Matrix3d* blended_rotation,
+      const StencilDerivatives* derivatives = nullptr) const;
 
  private:
   using Node = Eigen::Matrix<float, 16, 1>;  // 64 bytes, aligned.
@@ -121,13 +123,12 @@ class BlendedGridSkinning : public ForwardSkinning {
 };
 
 inline void BlendedGridSkinning::Locate(const double* canonical,
-                                        bool with_derivatives,
-                                        Located* located) const {
+                                        Located* located,
+                                        StencilDerivatives* derivatives) const {
   lattice_.Stencil(canonical,
                    located->corners,
                    located->weights,
-                   with_derivatives ? located->derivatives : nullptr);
-  located->has_derivatives = with_derivatives;
+                   derivatives != nullptr ? *derivatives : nullptr);
   for (int c = 0; c < 8; ++c) {
     __builtin_prefetch(nodes_[located->corners[c]].data());
   }
@@ -138,7 +139,8 @@ inline void BlendedGridSkinning::DeformLocated(
     const double* canonical,
     double* deformed,
     Eigen::Matrix3d* jacobian,
-    Eigen::Matrix3d* blended_rotation) const {
+    Eigen::Matrix3d* blended_rotation,
+    const StencilDerivatives* derivatives) const {
   using Scalar = Node::Scalar;
   Node t = static_cast<Scalar>(located.weights[0]) * nodes_[located.corners[0]];
   for (int c = 1; c < 8; ++c) {
@@ -152,15 +154,14 @@ inline void BlendedGridSkinning::DeformLocated(
                    static_cast<double>(t[12]) * offset_;
   if (blended_rotation != nullptr) *blended_rotation = blended.leftCols<3>();
   if (jacobian != nullptr) {
-    CHECK(located.has_derivatives);
+    CHECK(derivatives != nullptr);
+    const StencilDerivatives& d = *derivatives;
     // d/dx_a of T(x) [x; 1] = T_lin e_a + (dT/dx_a) [x; 1].
     *jacobian = blended.leftCols<3>();
     for (int a = 0; a < 3; ++a) {
-      Node dt = static_cast<Scalar>(located.derivatives[a][0]) *
-                nodes_[located.corners[0]];
+      Node dt = static_cast<Scalar>(d[a][0]) * nodes_[located.corners[0]];
       for (int c = 1; c < 8; ++c) {
-        dt += static_cast<Scalar>(located.derivatives[a][c]) *
-              nodes_[located.corners[c]];
+        dt += static_cast<Scalar>(d[a][c]) * nodes_[located.corners[c]];
       }
       const Eigen::Matrix<double, 12, 1> dt_double =
           dt.head<12>().cast<double>();
@@ -178,8 +179,14 @@ inline void BlendedGridSkinning::DeformPoint(
     Eigen::Matrix3d* jacobian,
     Eigen::Matrix3d* blended_rotation) const {
   Located located;
-  Locate(canonical, jacobian != nullptr, &located);
-  DeformLocated(located, canonical, deformed, jacobian, blended_rotation);
+  StencilDerivatives derivatives;
+  Locate(canonical, &located, jacobian != nullptr ? &derivatives : nullptr);
+  DeformLocated(located,
+                canonical,
+                deformed,
+                jacobian,
+                blended_rotation,
+                jacobian != nullptr ? &derivatives : nullptr);
 }
 
 }  // namespace pina
