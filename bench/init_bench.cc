@@ -61,6 +61,12 @@ DEFINE_double(natural_pose_weight,
 DEFINE_double(temporal_rotation_weight,
               pina::BodyFitOptions().temporal_rotation_weight,
               "BodyFitOptions::temporal_rotation_weight.");
+DEFINE_double(occluded_hold_weight,
+              pina::BodyFitOptions().occluded_hold_weight,
+              "BodyFitOptions::occluded_hold_weight (0: off).");
+DEFINE_double(occluded_visible_fraction,
+              pina::BodyFitOptions().occluded_visible_fraction,
+              "BodyFitOptions::occluded_visible_fraction.");
 DEFINE_bool(start_from_truth,
             false,
             "Start frame 0 from the true pose (diagnostics).");
@@ -126,6 +132,8 @@ int Run() {
     fit_options.pose_prior.natural = FLAGS_natural_pose_weight;
     fit_options.temporal_rotation_weight = FLAGS_temporal_rotation_weight;
     fit_options.outside_robust_scale = FLAGS_outside_robust_scale;
+    fit_options.occluded_hold_weight = FLAGS_occluded_hold_weight;
+    fit_options.occluded_visible_fraction = FLAGS_occluded_visible_fraction;
     const auto load_start = std::chrono::steady_clock::now();
     const std::vector<FrameObservation> frames =
         init_testing::LoadSyntheticFrames(dir, options, fit_options.max_points);

@@ -189,6 +189,38 @@ BodyFitter::BodyFitter(const BodyModel& body,
           std::make_unique<BodyPoint>(BodyPoint::JointMix(source.joints));
     }
   }
+  dominant_joint_.resize(body.skinning_weights.rows());
+  for (int v = 0; v < body.skinning_weights.rows(); ++v) {
+    body.skinning_weights.row(v).maxCoeff(&dominant_joint_[v]);
+    for (int j = dominant_joint_[v]; j >= 0; j = j > 0 ? body.parents[j] : -1) {
+      ++subtree_vertices_[j];
+    }
+  }
+}
+
+std::array<double, kNumJoints> BodyFitter::HoldWeights(
+    const std::vector<int>& visible_vertices) const {
+  std::array<double, kNumJoints> weights{};
+  if (options_.occluded_hold_weight <= 0 ||
+      options_.occluded_visible_fraction <= 0) {
+    return weights;
+  }
+  std::array<int, kNumJoints> visible{};
+  for (int v : visible_vertices) {
+    for (int j = dominant_joint_[v]; j >= 0;
+         j = j > 0 ? body_.parents[j] : -1) {
+      ++visible[j];
+    }
+  }
+  for (int j = 1; j < kNumJoints; ++j) {
+    if (subtree_vertices_[j] == 0) continue;
+    const double fraction =
+        static_cast<double>(visible[j]) / subtree_vertices_[j];
+    weights[j] =
+        options_.occluded_hold_weight *
+        std::max(0.0, 1.0 - fraction / options_.occluded_visible_fraction);
+  }
+  return weights;
 }
 
 int BodyFitter::Threads(int requested) const {
@@ -196,13 +228,15 @@ int BodyFitter::Threads(int requested) const {
   return options_.num_threads > 0 ? options_.num_threads : NumThreads();
 }
 
-void BodyFitter::AddDataTerms(const FrameObservation& frame,
-                              int max_points,
-                              int max_visible,
-                              bool near_solution,
-                              FramePose* pose,
-                              BetasVector* betas,
-                              ProblemParts* parts) const {
+void BodyFitter::AddDataTerms(
+    const FrameObservation& frame,
+    int max_points,
+    int max_visible,
+    bool near_solution,
+    FramePose* pose,
+    BetasVector* betas,
+    ProblemParts* parts,
+    std::array<double, kNumJoints>* hold_weights) const {
   const bool clothing_aware = near_solution && options_.clothing_aware;
   const int index = parts->cache.AddFrame(
       pose->pose.data(), pose->translation.data(), betas->data());
@@ -295,6 +329,7 @@ void BodyFitter::AddDataTerms(const FrameObservation& frame,
     visible.push_back(v);
     depth_sum += in_camera.z();
   }
+  if (hold_weights != nullptr) *hold_weights = HoldWeights(visible);
   if (!visible.empty()) {
     // Metres per pixel at the body's depth: pixel residuals in metres.
     const double metres_per_pixel =
@@ -406,17 +441,34 @@ double BodyFitter::FitFrame(const FrameObservation& frame,
                             FramePose* pose,
                             BetasVector* betas) const {
   double cost = 0;
+  // Occluded joints stay near the frame's start or the neighbours' mean.
+  FramePose hold_reference = *pose;
+  if (!neighbors.empty()) {
+    hold_reference.pose.setZero();
+    for (const FramePose* neighbor : neighbors) {
+      hold_reference.pose += neighbor->pose / neighbors.size();
+    }
+  }
   for (int outer = 0; outer < outer_iterations; ++outer) {
     ProblemParts parts(fit_model_);
+    std::array<double, kNumJoints> hold_weights;
     AddDataTerms(frame,
                  options_.max_points,
                  options_.max_visible_vertices,
                  outer >= first_margin_iteration,
                  pose,
                  betas,
-                 &parts);
+                 &parts,
+                 &hold_weights);
     AddPrior(pose, &parts);
     ceres::Problem& problem = *parts.problem;
+    if (options_.occluded_hold_weight > 0) {
+      problem.AddResidualBlock(new JointHoldCost(hold_weights),
+                               nullptr,
+                               hold_reference.pose.data(),
+                               pose->pose.data());
+      problem.SetParameterBlockConstant(hold_reference.pose.data());
+    }
     const PoseResidualWeights temporal{options_.temporal_rotation_weight,
                                        options_.temporal_translation_weight};
     for (const FramePose* neighbor : neighbors) {
@@ -576,9 +628,11 @@ void BodyFitter::FitJointly(const std::vector<FrameObservation>& frames,
     ProblemParts parts(fit_model_);
     ceres::Problem& problem = *parts.problem;
     int previous = -1;
+    std::array<double, kNumJoints> previous_hold{};
     for (size_t f = 0; f < frames.size(); ++f) {
       if (!use[f]) continue;
       FramePose* pose = &(*poses)[f];
+      std::array<double, kNumJoints> hold;
       AddDataTerms(
           frames[f],
           options_.joint_max_points,
@@ -588,7 +642,8 @@ void BodyFitter::FitJointly(const std::vector<FrameObservation>& frames,
           true,
           pose,
           betas,
-          &parts);
+          &parts,
+          &hold);
       AddPrior(pose, &parts);
       if (previous >= 0 && static_cast<int>(f) == previous + 1) {
         FramePose* before = &(*poses)[previous];
@@ -598,8 +653,20 @@ void BodyFitter::FitJointly(const std::vector<FrameObservation>& frames,
                                  before->translation.data(),
                                  pose->pose.data(),
                                  pose->translation.data());
+        if (options_.occluded_hold_weight > 0) {
+          // A joint hidden in either frame moves little between them.
+          std::array<double, kNumJoints> pair_hold;
+          for (int j = 0; j < kNumJoints; ++j) {
+            pair_hold[j] = std::max(hold[j], previous_hold[j]);
+          }
+          problem.AddResidualBlock(new JointHoldCost(pair_hold),
+                                   nullptr,
+                                   before->pose.data(),
+                                   pose->pose.data());
+        }
       }
       previous = static_cast<int>(f);
+      previous_hold = hold;
     }
     if (previous < 0) return;
     if (options_.fit_shape) {

@@ -15,6 +15,10 @@
 //   * 2D keypoints (optional, OpenPose BODY_25), confidence weighted;
 //   * pose prior (init/pose_prior.h), shape prior, and temporal smoothness to
 //     the neighbouring frames (cost_functions/pose_residuals.h).
+//   * occluded-joint hold (JointHoldCost): joints whose body part the
+//     visibility render shows (almost) nothing of are held towards the
+//     frame's start, the neighbours' mean, or (joint pass) the previous frame,
+//     rather than drifting into other parts' points.
 // Data terms are means over their samples (ScaledLoss with 1 / count) under a
 // Cauchy loss; pixel residuals are converted to metres at the body's depth.
 // Observed points outside the body (clothing) pull less once a fit is near
@@ -94,6 +98,15 @@ struct BodyFitOptions {
   double shape_prior_weight = 0.003;
   double temporal_rotation_weight = 0.01;     // Per radian.
   double temporal_translation_weight = 0.05;  // Per metre.
+  // Occluded joints: a joint whose subtree (the body vertices skinned mostly
+  // to it or its descendants) has a visible fraction v below
+  // occluded_visible_fraction (visibility render of the current fit) is held
+  // towards a reference with occluded_hold_weight (per radian) x (1 - v /
+  // occluded_visible_fraction): in tracking the frame's start (the previous
+  // frame, extrapolated), in refinement the mean of the neighbours, in the
+  // joint pass the previous frame. 0: off.
+  double occluded_hold_weight = 0.05;
+  double occluded_visible_fraction = 0.05;
 
   // Schedule.
   int num_yaw_candidates = 8;
@@ -188,7 +201,9 @@ class BodyFitter {
                            const PoseVector& body_pose,
                            const BetasVector& betas) const;
   // Fits one frame in place; `neighbors` (may be empty) are held fixed and
-  // pull through temporal smoothness. Outer iterations from
+  // pull through temporal smoothness; joints the camera cannot see are held
+  // towards the start `pose` (no neighbours) or the neighbours' mean
+  // (BodyFitOptions::occluded_hold_weight). Outer iterations from
   // `first_margin_iteration` on apply the clothing margin. Returns the final
   // Ceres cost.
   double FitFrame(const FrameObservation& frame,
@@ -225,13 +240,18 @@ class BodyFitter {
   // `max_visible` visible vertices. `clothing_aware`: observations more than
   // clothing_margin outside the body are skipped and those outside get the
   // outside weight and robust scale; otherwise all are treated alike.
+  // `hold_weights` (may be null): per joint, the occluded-joint hold weight
+  // from the visible vertices (BodyFitOptions::occluded_hold_weight).
   void AddDataTerms(const FrameObservation& frame,
                     int max_points,
                     int max_visible,
                     bool near_solution,
                     FramePose* pose,
                     BetasVector* betas,
-                    ProblemParts* parts) const;
+                    ProblemParts* parts,
+                    std::array<double, kNumJoints>* hold_weights) const;
+  std::array<double, kNumJoints> HoldWeights(
+      const std::vector<int>& visible_vertices) const;
   void AddPrior(FramePose* pose, ProblemParts* parts) const;
   int Threads(int requested) const;
 
@@ -242,6 +262,10 @@ class BodyFitter {
   BodyFitOptions options_;
   std::array<Body25Source, kNumBody25Keypoints> keypoint_sources_;
   std::array<std::unique_ptr<BodyPoint>, kNumBody25Keypoints> keypoint_points_;
+  // Per vertex, the joint with the largest skinning weight; per joint, the
+  // number of vertices in its subtree.
+  std::vector<int> dominant_joint_;
+  std::array<int, kNumJoints> subtree_vertices_{};
 };
 
 }  // namespace pina

@@ -109,4 +109,30 @@ bool ShapePriorCost::Evaluate(double const* const* parameters,
   return true;
 }
 
+bool JointHoldCost::Evaluate(double const* const* parameters,
+                             double* residuals,
+                             double** jacobians) const {
+  const double* reference = parameters[0];
+  const double* pose = parameters[1];
+  for (int k = 0; k < kNumBodyPoseParameters; ++k) {
+    const int index = 3 + k;
+    residuals[k] = weights_[index / 3] * (pose[index] - reference[index]);
+  }
+  if (jacobians == nullptr) return true;
+  for (int block = 0; block < 2; ++block) {
+    if (jacobians[block] == nullptr) continue;
+    Eigen::Map<Eigen::Matrix<double,
+                             kNumBodyPoseParameters,
+                             kNumPoseParameters,
+                             Eigen::RowMajor>>
+        jacobian(jacobians[block]);
+    jacobian.setZero();
+    const double sign = block == 0 ? -1.0 : 1.0;
+    for (int k = 0; k < kNumBodyPoseParameters; ++k) {
+      jacobian(k, 3 + k) = sign * weights_[(3 + k) / 3];
+    }
+  }
+  return true;
+}
+
 }  // namespace pina

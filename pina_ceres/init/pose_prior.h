@@ -9,6 +9,12 @@
 //     joints the depth cannot see (hands, feet, head roll) in place;
 //   * a shape prior: w_shape * beta per coefficient (betas are in units of one
 //     standard deviation).
+//   * an occluded-joint hold: w_j * (value - reference) per component of
+//     joint j, towards a reference pose (the previous frame, the mean of the
+//     temporal neighbours, or the neighbouring frame itself in the joint
+//     pass), w_j large only for joints the camera cannot see, so a hidden arm
+//     follows the sequence instead of drifting into the torso's points or
+//     snapping to the natural pose.
 // The global orientation (joint 0) is free. Analytic Jacobians (diagonal).
 #ifndef PINA_CERES_INIT_POSE_PRIOR_H_
 #define PINA_CERES_INIT_POSE_PRIOR_H_
@@ -65,6 +71,23 @@ class ShapePriorCost : public ceres::SizedCostFunction<kFitBetas, kFitBetas> {
 
  private:
   double weight_;
+};
+
+// r = weights[j] * (pose - reference) per component of joints 1..23
+// (weights[0] unused). Parameter blocks: reference pose (72), pose (72).
+class JointHoldCost : public ceres::SizedCostFunction<kNumBodyPoseParameters,
+                                                      kNumPoseParameters,
+                                                      kNumPoseParameters> {
+ public:
+  explicit JointHoldCost(const std::array<double, kNumJoints>& weights)
+      : weights_(weights) {}
+
+  bool Evaluate(double const* const* parameters,
+                double* residuals,
+                double** jacobians) const override;
+
+ private:
+  std::array<double, kNumJoints> weights_;
 };
 
 }  // namespace pina

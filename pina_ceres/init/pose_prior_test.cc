@@ -45,5 +45,26 @@ TEST(ShapePriorCost, JacobianMatchesCentralDifferences) {
   EXPECT_LT((residuals - 0.3 * betas).norm(), 1e-15);
 }
 
+TEST(JointHoldCost, PullsOnlyWeightedJointsTowardsTheReference) {
+  std::array<double, kNumJoints> weights{};
+  weights[19] = 0.7;  // Right elbow only.
+  const JointHoldCost cost(weights);
+  PoseVector reference = RandomMatrix(kNumPoseParameters, 1, 1.0, 3);
+  PoseVector pose = RandomMatrix(kNumPoseParameters, 1, 1.0, 4);
+  Eigen::VectorXd residuals(cost.num_residuals());
+  const double* parameters[] = {reference.data(), pose.data()};
+  ASSERT_TRUE(cost.Evaluate(parameters, residuals.data(), nullptr));
+  for (int k = 0; k < kNumBodyPoseParameters; ++k) {
+    const int index = 3 + k;
+    const double expected =
+        index / 3 == 19 ? 0.7 * (pose[index] - reference[index]) : 0.0;
+    EXPECT_NEAR(residuals[k], expected, 1e-15) << k;
+  }
+  for (int j = 0; j < kNumJoints; ++j) weights[j] = 0.1 * j;
+  const JointHoldCost graded(weights);
+  ExpectJacobiansMatchCentralDifferences(
+      graded, {reference.data(), pose.data()}, 1e-6, 1e-8);
+}
+
 }  // namespace
 }  // namespace pina
