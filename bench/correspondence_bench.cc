@@ -29,10 +29,9 @@
 //
 //   correspondence_bench --benchmark_counters_tabular=true
 #include <benchmark/benchmark.h>
-
-#include <Eigen/Core>
 #include <time.h>
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <map>
 #include <memory>
@@ -118,6 +117,13 @@ double ProcessCpuSeconds() {
   return now.tv_sec + 1e-9 * now.tv_nsec;
 }
 
+// points_per_cpu_s: points searched per CPU second since `cpu_start`.
+void SetCpuRate(benchmark::State& state, int num_points, double cpu_start) {
+  state.counters["points_per_cpu_s"] = static_cast<double>(state.iterations()) *
+                                       num_points /
+                                       (ProcessCpuSeconds() - cpu_start);
+}
+
 double FoundFraction(const Correspondences& found,
                      const Eigen::Matrix3Xd& truth,
                      double tolerance) {
@@ -159,9 +165,7 @@ void RunSearch(
     found = SearchCorrespondences(search_skinning, deformed, options);
     benchmark::DoNotOptimize(found.canonical.data());
   }
-  state.counters["points_per_cpu_s"] =
-      static_cast<double>(state.iterations()) * num_points /
-      (ProcessCpuSeconds() - cpu_start);
+  SetCpuRate(state, num_points, cpu_start);
   state.SetItemsProcessed(state.iterations() * num_points);
   state.counters["points_per_s"] =
       benchmark::Counter(static_cast<double>(state.iterations()) * num_points,
@@ -363,9 +367,7 @@ void BM_NetworkGrid(benchmark::State& state) {
     RefineCorrespondences(exact, deformed, newton_steps, options, &found);
     benchmark::DoNotOptimize(found.canonical.data());
   }
-  state.counters["points_per_cpu_s"] =
-      static_cast<double>(state.iterations()) * num_points /
-      (ProcessCpuSeconds() - cpu_start);
+  SetCpuRate(state, num_points, cpu_start);
   state.counters["points_per_s"] =
       benchmark::Counter(static_cast<double>(state.iterations()) * num_points,
                          benchmark::Counter::kIsRate);
