@@ -88,6 +88,15 @@ void ComputeBoneTransforms(const std::array<int, kNumJoints>& parents,
                            const T* pose,
                            const T* translation,
                            BoneTransforms<T>* bone_transforms);
+// The same with rest joints of the scalar type, for joints that depend on
+// differentiated shape coefficients.
+template <typename T>
+void ComputeBoneTransforms(
+    const std::array<int, kNumJoints>& parents,
+    const std::array<Eigen::Matrix<T, 3, 1>, kNumJoints>& rest_joints,
+    const T* pose,
+    const T* translation,
+    BoneTransforms<T>* bone_transforms);
 
 // Poses a body of fixed shape. Construct once per shape; Pose() is templated so
 // pose and translation can be Ceres Jets.

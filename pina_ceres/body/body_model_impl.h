@@ -50,11 +50,12 @@ Eigen::Matrix<T, 3, 3> AxisAngleToRotation(const T* axis_angle) {
 }
 
 template <typename T>
-void ComputeBoneTransforms(const std::array<int, kNumJoints>& parents,
-                           const RestJoints& rest_joints,
-                           const T* pose,
-                           const T* translation,
-                           BoneTransforms<T>* bone_transforms) {
+void ComputeBoneTransforms(
+    const std::array<int, kNumJoints>& parents,
+    const std::array<Eigen::Matrix<T, 3, 1>, kNumJoints>& rest_joints,
+    const T* pose,
+    const T* translation,
+    BoneTransforms<T>* bone_transforms) {
   CHECK(bone_transforms != nullptr);
   BoneTransforms<T>& transforms = *bone_transforms;
   // Chain [R_i | j_i - j_parent] from the root; parents precede children
@@ -65,17 +66,15 @@ void ComputeBoneTransforms(const std::array<int, kNumJoints>& parents,
     if (parent < 0) {
       CHECK_EQ(i, 0) << "only joint 0 may be the root";
       transforms[i].template leftCols<3>() = rotation;
-      transforms[i].col(3) = rest_joints.row(i).transpose().template cast<T>();
+      transforms[i].col(3) = rest_joints[i];
     } else {
       CHECK_LT(parent, i) << "parents must precede their children";
-      const Eigen::Matrix<T, 3, 1> bone =
-          (rest_joints.row(i) - rest_joints.row(parent))
-              .transpose()
-              .template cast<T>();
       const Eigen::Matrix<T, 3, 3> parent_rotation =
           transforms[parent].template leftCols<3>();
       transforms[i].template leftCols<3>() = parent_rotation * rotation;
-      transforms[i].col(3) = parent_rotation * bone + transforms[parent].col(3);
+      transforms[i].col(3) =
+          parent_rotation * (rest_joints[i] - rest_joints[parent]) +
+          transforms[parent].col(3);
     }
   }
   // G_i <- G_i [I | -j_i], so G_i maps rest-pose points (not joint-relative
@@ -83,11 +82,23 @@ void ComputeBoneTransforms(const std::array<int, kNumJoints>& parents,
   const Eigen::Matrix<T, 3, 1> t(
       translation[0], translation[1], translation[2]);
   for (int i = 0; i < kNumJoints; ++i) {
-    const Eigen::Matrix<T, 3, 1> joint =
-        rest_joints.row(i).transpose().template cast<T>();
     transforms[i].col(3) =
-        transforms[i].col(3) - transforms[i].template leftCols<3>() * joint + t;
+        transforms[i].col(3) -
+        transforms[i].template leftCols<3>() * rest_joints[i] + t;
   }
+}
+
+template <typename T>
+void ComputeBoneTransforms(const std::array<int, kNumJoints>& parents,
+                           const RestJoints& rest_joints,
+                           const T* pose,
+                           const T* translation,
+                           BoneTransforms<T>* bone_transforms) {
+  std::array<Eigen::Matrix<T, 3, 1>, kNumJoints> joints;
+  for (int i = 0; i < kNumJoints; ++i) {
+    joints[i] = rest_joints.row(i).transpose().template cast<T>();
+  }
+  ComputeBoneTransforms(parents, joints, pose, translation, bone_transforms);
 }
 
 template <typename T>

@@ -66,8 +66,9 @@ bool BodyState::Matches(const double* pose,
 
 namespace {
 
-// Forward kinematics of body_model_impl.h, with rest joints that depend on the
-// betas (T = double or Jet).
+// Forward kinematics (ComputeBoneTransforms) with rest joints that depend on
+// the betas (T = double or Jet): the bones' rotations and offsets, and the
+// posed joints.
 template <typename T>
 void ForwardKinematics(const BodyFitModel& model,
                        const T* pose,
@@ -86,24 +87,12 @@ void ForwardKinematics(const BodyFitModel& model,
       rest[i][axis] = value;
     }
   }
-  const std::array<int, kNumJoints>& parents = model.model().parents;
-  const Eigen::Matrix<T, 3, 1> t(
-      translation[0], translation[1], translation[2]);
+  BoneTransforms<T> bones;
+  ComputeBoneTransforms(model.model().parents, rest, pose, translation, &bones);
   for (int i = 0; i < kNumJoints; ++i) {
-    const Eigen::Matrix<T, 3, 3> local = AxisAngleToRotation(pose + 3 * i);
-    const int parent = parents[i];
-    if (parent < 0) {
-      (*rotation)[i] = local;
-      (*joint)[i] = rest[i];
-    } else {
-      (*rotation)[i] = (*rotation)[parent] * local;
-      (*joint)[i] =
-          (*rotation)[parent] * (rest[i] - rest[parent]) + (*joint)[parent];
-    }
-  }
-  for (int i = 0; i < kNumJoints; ++i) {
-    (*offset)[i] = (*joint)[i] - (*rotation)[i] * rest[i] + t;
-    (*joint)[i] += t;
+    (*rotation)[i] = bones[i].template leftCols<3>();
+    (*offset)[i] = bones[i].col(3);
+    (*joint)[i] = (*rotation)[i] * rest[i] + (*offset)[i];
   }
 }
 
