@@ -35,3 +35,13 @@ if(PINA_BUILD_TOOLS)
   add_dependencies(tests_init_tool_test pina_init)
   set_tests_properties(tests_init_tool_test PROPERTIES LABELS integration)
 endif()
+
+# pina_synth end to end: the written layout and bad flags.
+if(PINA_BUILD_TOOLS)
+  pina_add_test(tests_pina_synth_tool_test pina_synth_tool_test.cc DEPS pina_ceres)
+  target_compile_definitions(tests_pina_synth_tool_test PRIVATE
+    PINA_SYNTH_BINARY="$<TARGET_FILE:pina_synth>")
+  add_dependencies(tests_pina_synth_tool_test pina_synth)
+  set_tests_properties(tests_pina_synth_tool_test PROPERTIES LABELS integration)
+endif()
+

@@ -223,6 +223,26 @@ std::array<double, kNumJoints> BodyFitter::HoldWeights(
   return weights;
 }
 
+std::array<double, kNumJoints> BodyFitter::OccludedHoldWeights(
+    const FrameObservation& frame,
+    const FramePose& pose,
+    const BetasVector& betas) const {
+  // Through AddDataTerms, so the weights are exactly those of a fit.
+  FramePose scratch_pose = pose;
+  BetasVector scratch_betas = betas;
+  ProblemParts parts(fit_model_);
+  std::array<double, kNumJoints> weights;
+  AddDataTerms(frame,
+               options_.max_points,
+               options_.max_visible_vertices,
+               false,
+               &scratch_pose,
+               &scratch_betas,
+               &parts,
+               &weights);
+  return weights;
+}
+
 int BodyFitter::Threads(int requested) const {
   if (requested > 0) return requested;
   return options_.num_threads > 0 ? options_.num_threads : NumThreads();

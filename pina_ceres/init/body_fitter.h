@@ -230,6 +230,14 @@ class BodyFitter {
                 const FramePose& pose,
                 const BetasVector& betas,
                 double* inlier_fraction = nullptr) const;
+  // The occluded-joint hold weights FitFrame gives `frame`'s joints at
+  // `pose` and `betas` (per joint; BodyFitOptions::occluded_hold_weight),
+  // decided by the same visibility render as the fit (for tests and
+  // diagnostics; builds and discards one frame's data terms).
+  std::array<double, kNumJoints> OccludedHoldWeights(
+      const FrameObservation& frame,
+      const FramePose& pose,
+      const BetasVector& betas) const;
 
   const BodyFitModel& fit_model() const { return fit_model_; }
 

@@ -265,6 +265,151 @@ TEST(BodyFitter, MarksAFrameThatCannotBeFittedInvalid) {
   EXPECT_GT(fit.inlier_fraction[0], 0.9);
 }
 
+// Occluded-joint hold (BodyFitOptions::occluded_hold_weight) at the fitter
+// level: one clean frame of the default body standing side-on to the camera
+// (yaw +90 degrees, so its left side faces away) with the left arm hanging
+// closer to the body than NaturalPose()'s, where the torso hides it from the
+// camera. The pose prior pulls that arm towards NaturalPose() and no data
+// term sees it, so without the hold it drifts.
+constexpr int kHiddenArm[] = {16, 18, 20, 22};  // Left shoulder .. hand.
+// Joints the side view shows plainly: spine, neck, head and the near (right)
+// arm and leg.
+constexpr int kVisibleJoints[] = {3, 6, 9, 12, 15, 2, 5, 17, 19, 21};
+
+PoseVector SideOnPose(double yaw_degrees) {
+  PoseVector pose = NaturalPose();
+  pose.head<3>() = Eigen::Vector3d(0, yaw_degrees * kDegree, 0);
+  pose[3 * 16 + 2] = -80 * kDegree;  // Left arm 20 degrees below natural.
+  return pose;
+}
+
+struct SideOnFrame {
+  SyntheticSequenceOptions sequence;
+  FrameObservation frame;
+  FramePose truth;
+};
+
+SideOnFrame MakeSideOnFrame(const BodyFitOptions& options) {
+  SideOnFrame result;
+  result.sequence = SmallSequence("naked", "clean");
+  result.truth.pose = SideOnPose(90);
+  result.sequence.poses.poses = {result.truth.pose};
+  result.sequence.poses.translations = {result.truth.translation};
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(Body(), result.sequence, dir);
+  result.frame =
+      LoadSyntheticFrames(dir, result.sequence, options.max_points).at(0);
+  return result;
+}
+
+// The angle (radians) between joint j's local rotations in two poses.
+double JointAngle(const PoseVector& a, const PoseVector& b, int j) {
+  const auto rotation = [](const PoseVector& pose, int j) {
+    const Eigen::Vector3d v = pose.segment<3>(3 * j);
+    return v.norm() < 1e-12
+               ? Eigen::Matrix3d::Identity()
+               : Eigen::AngleAxisd(v.norm(), v.normalized()).toRotationMatrix();
+  };
+  return init_testing::RotationAngle(rotation(a, j), rotation(b, j));
+}
+
+TEST(BodyFitter, HoldsTheJointsOfAnArmHiddenBehindTheTorso) {
+  BodyFitOptions options = FastOptions();
+  options.num_threads = 1;
+  const SideOnFrame side_on = MakeSideOnFrame(options);
+  const BodyFitter fitter(Body(),
+                          side_on.sequence.camera,
+                          SyntheticCamFromWorld(side_on.sequence),
+                          options);
+  const BetasVector betas = BetasVector::Zero();
+  const std::array<double, kNumJoints> hidden =
+      fitter.OccludedHoldWeights(side_on.frame, side_on.truth, betas);
+  // The same body facing the camera: nothing of the arm is hidden.
+  FramePose facing = side_on.truth;
+  facing.pose = SideOnPose(0);
+  const std::array<double, kNumJoints> shown =
+      fitter.OccludedHoldWeights(side_on.frame, facing, betas);
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (hidden[j] > 0 || shown[j] > 0) {
+      std::printf("  %-15s hold side-on %.4f, facing %.4f\n",
+                  kJointNames[j],
+                  hidden[j],
+                  shown[j]);
+    }
+  }
+  // Measured: the full weight (nothing of the arm visible) for the left
+  // collar, shoulder, elbow, wrist and hand, 0.014 for the left hip (the far
+  // leg is partly behind the near one), 0 elsewhere and when facing.
+  for (int j : kHiddenArm) {
+    EXPECT_GT(hidden[j], 0.5 * options.occluded_hold_weight) << kJointNames[j];
+    EXPECT_EQ(shown[j], 0.0) << kJointNames[j];
+  }
+  for (int j : kVisibleJoints) {
+    EXPECT_EQ(hidden[j], 0.0) << kJointNames[j];
+  }
+}
+
+TEST(BodyFitter, HeldArmStaysAtTheReferenceAndDriftsWithoutTheHold) {
+  BodyFitOptions options = FastOptions();
+  options.num_threads = 1;
+  const SideOnFrame side_on = MakeSideOnFrame(options);
+  // The reference (the frame's start): the truth with the visible body a
+  // little off, so the fit has something to do.
+  FramePose reference = side_on.truth;
+  reference.translation += Eigen::Vector3d(0.02, -0.01, 0.02);
+  reference.pose[3 * 6 + 0] += 6 * kDegree;   // Spine2 bent forward.
+  reference.pose[3 * 17 + 2] += 8 * kDegree;  // Right (near) arm.
+  const auto fit =
+      [&](double hold_weight, double* hidden_drift, double* visible_error) {
+        BodyFitOptions fit_options = options;
+        fit_options.occluded_hold_weight = hold_weight;
+        const BodyFitter fitter(Body(),
+                                side_on.sequence.camera,
+                                SyntheticCamFromWorld(side_on.sequence),
+                                fit_options);
+        FramePose pose = reference;
+        BetasVector betas = BetasVector::Zero();
+        fitter.FitFrame(side_on.frame,
+                        {},
+                        options.outer_iterations,
+                        options.inner_iterations,
+                        1,
+                        false,
+                        1,
+                        &pose,
+                        &betas);
+        *hidden_drift = 0;
+        for (int j : kHiddenArm) {
+          *hidden_drift =
+              std::max(*hidden_drift, JointAngle(pose.pose, reference.pose, j));
+        }
+        *visible_error = 0;
+        for (int j : kVisibleJoints) {
+          *visible_error = std::max(
+              *visible_error, JointAngle(pose.pose, side_on.truth.pose, j));
+        }
+        std::printf(
+            "hold %.3f: hidden arm drift %.2f deg, visible joints %.2f "
+            "deg from the truth, translation error %.1f mm\n",
+            hold_weight,
+            *hidden_drift / kDegree,
+            *visible_error / kDegree,
+            1e3 * (pose.translation - side_on.truth.translation).norm());
+      };
+  double held_drift = 0, held_visible = 0, free_drift = 0, free_visible = 0;
+  fit(options.occluded_hold_weight, &held_drift, &held_visible);
+  fit(0.0, &free_drift, &free_visible);
+  // Measured: the held arm moves 0.2 degrees; without the hold the prior
+  // takes the shoulder all the way to NaturalPose() (20 degrees). The visible
+  // joints, started 6-8 degrees off, are fitted to about 1.2 degrees either
+  // way.
+  EXPECT_LT(held_drift, 2 * kDegree);
+  EXPECT_GT(free_drift, 10 * kDegree);
+  EXPECT_GT(free_drift - held_drift, 8 * kDegree);
+  EXPECT_LT(held_visible, 3 * kDegree);
+  EXPECT_LT(free_visible, 3 * kDegree);
+}
+
 TEST(MakeFrameObservation, AFrameWithoutPointsIsAnInputError) {
   Image<uint8_t> mask(16, 16);
   mask.at(3, 3) = 255;
