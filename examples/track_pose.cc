@@ -43,12 +43,6 @@ DEFINE_string(depth, "", "16-bit depth PNG of the frame.");
 DEFINE_string(mask, "", "Optional person mask PNG (nonzero = person).");
 DEFINE_int32(frame, 0, "Row of --init_poses to start from.");
 DEFINE_string(output, "", "Where to write the tracked pose (.npz, one row).");
-DEFINE_string(cam_from_world,
-              "",
-              "12 comma-separated values, the camera-from-world transform "
-              "[R | t] row by row (\"1,0,0,0,0,1,0,0,0,0,1,0\" when the poses "
-              "are in camera coordinates); empty: pina_synth's camera at "
-              "--camera_distance.");
 DEFINE_double(camera_distance, 2.5, "pina_synth's --camera_distance (m).");
 DEFINE_string(fixed_joints,
               "7,8,10,11,12,13,14,15,20,21,22,23",
@@ -100,21 +94,13 @@ std::vector<double> ParseNumbers(const std::string& flag,
   return values;
 }
 
+// --cam_from_world (shared with the sequence tools), or pina_synth's camera
+// at --camera_distance.
 Eigen::Isometry3d CamFromWorld() {
-  if (FLAGS_cam_from_world.empty()) {
-    SyntheticSequenceOptions synthetic;
-    synthetic.camera_distance = FLAGS_camera_distance;
-    return SyntheticCamFromWorld(synthetic);
-  }
-  const std::vector<double> values =
-      ParseNumbers("cam_from_world", FLAGS_cam_from_world);
-  PINA_INPUT_CHECK(values.size() == 12,
-                   "--cam_from_world: expected 12 values, got ",
-                   values.size());
-  Eigen::Isometry3d cam_from_world = Eigen::Isometry3d::Identity();
-  cam_from_world.matrix().topRows<3>() =
-      Eigen::Map<const Eigen::Matrix<double, 3, 4, Eigen::RowMajor>>(
-          values.data());
+  SyntheticSequenceOptions synthetic;
+  synthetic.camera_distance = FLAGS_camera_distance;
+  Eigen::Isometry3d cam_from_world = SyntheticCamFromWorld(synthetic);
+  CamFromWorldFromFlags(&cam_from_world);
   return cam_from_world;
 }
 

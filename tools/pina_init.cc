@@ -14,18 +14,15 @@
 
 #include <cstdio>
 #include <filesystem>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "pina_ceres/body/body_model.h"
-#include "pina_ceres/data/rgbd_frame.h"
 #include "pina_ceres/data/sequence.h"
 #include "pina_ceres/data/sequence_flags.h"
 #include "pina_ceres/init/body_fitter.h"
 #include "pina_ceres/init/keypoints.h"
-#include "pina_ceres/io/image_io.h"
-#include "pina_ceres/io/npz.h"
+#include "pina_ceres/init/sequence_init.h"
 #include "pina_ceres/synth/synthetic_sequence.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
@@ -40,10 +37,6 @@ DEFINE_string(
     "",
     "Optional OpenPose BODY_25 JSON files, <depth stem>_keypoints.json "
     "(pixels of the depth camera).");
-DEFINE_string(cam_from_world,
-              "",
-              "12 comma-separated values, the camera-from-world transform "
-              "[R | t] row by row (world y up); empty: pina_synth's camera.");
 DEFINE_int32(max_points,
              pina::BodyFitOptions().max_points,
              "Observed points per frame.");
@@ -72,37 +65,9 @@ namespace pina {
 namespace {
 
 Eigen::Isometry3d CamFromWorld() {
-  if (FLAGS_cam_from_world.empty()) {
-    return SyntheticCamFromWorld(SyntheticSequenceOptions());
-  }
-  std::vector<double> values;
-  std::stringstream stream(FLAGS_cam_from_world);
-  std::string item;
-  while (std::getline(stream, item, ',')) {
-    try {
-      size_t used = 0;
-      values.push_back(std::stod(item, &used));
-      PINA_INPUT_CHECK(used == item.size(),
-                       "--cam_from_world: '",
-                       item,
-                       "' is not a number");
-    } catch (const std::logic_error&) {
-      throw InputError(
-          StrCat("--cam_from_world: '", item, "' is not a number"));
-    }
-  }
-  PINA_INPUT_CHECK(values.size() == 12,
-                   "--cam_from_world: expected 12 values, got ",
-                   values.size());
-  Eigen::Isometry3d cam_from_world = Eigen::Isometry3d::Identity();
-  cam_from_world.matrix().topRows<3>() =
-      Eigen::Map<const Eigen::Matrix<double, 3, 4, Eigen::RowMajor>>(
-          values.data());
-  const Eigen::Matrix3d r = cam_from_world.linear();
-  PINA_INPUT_CHECK(
-      (r * r.transpose() - Eigen::Matrix3d::Identity()).norm() < 1e-4 &&
-          r.determinant() > 0,
-      "--cam_from_world: the 3x3 part is not a rotation");
+  Eigen::Isometry3d cam_from_world =
+      SyntheticCamFromWorld(SyntheticSequenceOptions());
+  CamFromWorldFromFlags(&cam_from_world);
   return cam_from_world;
 }
 
@@ -127,27 +92,8 @@ int Run() {
 
   // Load and check every frame first: errors end the tool before any output.
   const int num_frames = static_cast<int>(sequence.frames.size());
-  std::vector<FrameObservation> frames(num_frames);
-  ParallelFor(0, num_frames, [&](int64_t f) {
-    const SequenceFrame& frame = sequence.frames[f];
-    const BackProjectedDepth depth = LoadRgbdPoints(
-        frame.depth_path, frame.mask_path, sequence.camera, options.depth);
-    Image<uint8_t> mask;
-    if (!frame.mask_path.empty()) mask = ReadMaskPng(frame.mask_path);
-    frames[f] = MakeFrameObservation(frame.depth_path,
-                                     depth.points,
-                                     depth.pixels,
-                                     frame.mask_path.empty() ? nullptr : &mask,
-                                     sequence.camera,
-                                     cam_from_world,
-                                     FLAGS_max_points,
-                                     1 + frame.index);
-    if (!keypoints_dir.empty()) {
-      frames[f].keypoints = ReadOpenPoseKeypoints(
-          OpenPoseKeypointsPath(keypoints_dir, frame.depth_path));
-      frames[f].has_keypoints = true;
-    }
-  });
+  const std::vector<FrameObservation> frames = LoadFrameObservations(
+      sequence, cam_from_world, FLAGS_max_points, keypoints_dir);
 
   CreateDirectories(options.output_dir);
   LogToFile(JoinPath(options.output_dir, "pina_init.log"));
@@ -192,33 +138,9 @@ int Run() {
         poser.PosedMesh(result.poses.poses[f], result.poses.translations[f]));
   }
   const std::string poses_path = JoinPath(options.output_dir, "init_poses.npz");
-  NpzArchive arrays;
-  NpyArray& poses = arrays["poses"];
-  poses.shape = {num_frames, kNumPoseParameters};
-  NpyArray& trans = arrays["trans"];
-  trans.shape = {num_frames, 3};
-  NpyArray& valid = arrays["valid"];
-  valid.shape = {num_frames};
-  valid.dtype = "|u1";
-  NpyArray& fit_rms = arrays["fit_rms"];
-  fit_rms.shape = {num_frames};
+  WriteInitPoses(poses_path, result);
   int num_valid = 0;
-  for (int f = 0; f < num_frames; ++f) {
-    for (int k = 0; k < kNumPoseParameters; ++k) {
-      poses.values.push_back(result.poses.poses[f][k]);
-    }
-    for (int k = 0; k < 3; ++k) {
-      trans.values.push_back(result.poses.translations[f][k]);
-    }
-    valid.values.push_back(result.valid[f] ? 1 : 0);
-    fit_rms.values.push_back(result.fit_rms[f]);
-    num_valid += result.valid[f];
-  }
-  NpyArray& betas = arrays["betas"];
-  betas.shape = {result.poses.betas.size()};
-  betas.values.assign(result.poses.betas.data(),
-                      result.poses.betas.data() + result.poses.betas.size());
-  WriteNpz(poses_path, arrays);
+  for (int f = 0; f < num_frames; ++f) num_valid += result.valid[f];
 
   double rms_sum = 0;
   for (double rms : result.fit_rms) rms_sum += rms;

@@ -4,10 +4,12 @@
 
 #include <glog/logging.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <vector>
 
+#include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
 
 DEFINE_string(depth_dir, "", "Folder of 16-bit depth PNGs (sorted by name).");
@@ -19,6 +21,12 @@ DEFINE_string(color_dir,
               "",
               "Optional folder of colour images, same stems as the depth.");
 DEFINE_double(depth_scale, 0.001, "Metres per depth unit.");
+DEFINE_string(cam_from_world,
+              "",
+              "12 comma-separated values, the camera-from-world transform "
+              "[R | t] row by row (world y up; \"1,0,0,0,0,1,0,0,0,0,1,0\" "
+              "when the poses are in camera coordinates); empty: pina_synth's "
+              "camera.");
 DEFINE_string(intrinsics,
               "",
               "JSON file {\"fx\",\"fy\",\"cx\",\"cy\",\"width\",\"height\"}; "
@@ -105,6 +113,34 @@ std::string ResolveFlagPath(const std::string& flag_name) {
     }
   }
   return resolved;
+}
+
+bool CamFromWorldFromFlags(Eigen::Isometry3d* cam_from_world) {
+  if (FLAGS_cam_from_world.empty()) return false;
+  std::vector<double> values;
+  std::stringstream stream(FLAGS_cam_from_world);
+  for (std::string item; std::getline(stream, item, ',');) {
+    char* end = nullptr;
+    values.push_back(std::strtod(item.c_str(), &end));
+    PINA_INPUT_CHECK(!item.empty() && *end == '\0',
+                     "--cam_from_world: '",
+                     item,
+                     "' is not a number");
+  }
+  PINA_INPUT_CHECK(values.size() == 12,
+                   "--cam_from_world: expected 12 values, got ",
+                   values.size());
+  Eigen::Isometry3d parsed = Eigen::Isometry3d::Identity();
+  parsed.matrix().topRows<3>() =
+      Eigen::Map<const Eigen::Matrix<double, 3, 4, Eigen::RowMajor>>(
+          values.data());
+  const Eigen::Matrix3d r = parsed.linear();
+  PINA_INPUT_CHECK(
+      (r * r.transpose() - Eigen::Matrix3d::Identity()).norm() < 1e-4 &&
+          r.determinant() > 0,
+      "--cam_from_world: the 3x3 part is not a rotation");
+  *cam_from_world = parsed;
+  return true;
 }
 
 SequenceOptions SequenceOptionsFromFlags() {

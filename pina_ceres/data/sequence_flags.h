@@ -20,6 +20,7 @@
 
 #include <gflags/gflags.h>
 
+#include <Eigen/Geometry>
 #include <string>
 
 #include "pina_ceres/data/sequence.h"
@@ -44,6 +45,7 @@ DECLARE_double(voxel_size);
 DECLARE_int32(outlier_mean_k);
 DECLARE_double(outlier_stddev);
 DECLARE_int32(normal_neighbors);
+DECLARE_string(cam_from_world);
 
 namespace pina {
 
@@ -57,6 +59,11 @@ SequenceOptions SequenceOptionsFromFlags();
 // `--depth_dir=depth` in /data/seq/seq.flags means /data/seq/depth), otherwise
 // unchanged.
 std::string ResolveFlagPath(const std::string& flag_name);
+
+// --cam_from_world (12 comma-separated values, [R | t] row by row, R a
+// rotation) into `cam_from_world`; false, leaving it unchanged, when the flag
+// is empty (tools then use pina_synth's camera). InputError for anything else.
+bool CamFromWorldFromFlags(Eigen::Isometry3d* cam_from_world);
 
 }  // namespace pina
 
