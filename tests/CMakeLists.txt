@@ -45,3 +45,20 @@ if(PINA_BUILD_TOOLS)
   set_tests_properties(tests_pina_synth_tool_test PROPERTIES LABELS integration)
 endif()
 
+# pina_animate end to end on a tiny avatar.
+if(PINA_BUILD_TOOLS)
+  pina_add_test(tests_animate_tool_test animate_tool_test.cc DEPS pina_ceres)
+  target_compile_definitions(tests_animate_tool_test PRIVATE
+    PINA_ANIMATE_BINARY="$<TARGET_FILE:pina_animate>")
+  add_dependencies(tests_animate_tool_test pina_animate)
+  set_tests_properties(tests_animate_tool_test PROPERTIES LABELS integration)
+endif()
+
+# pina_fit end to end: the body fit when no poses are given, invalid frames, bad input.
+if(PINA_BUILD_TOOLS)
+  pina_add_test(tests_fit_tool_test fit_tool_test.cc DEPS pina_ceres)
+  target_compile_definitions(tests_fit_tool_test PRIVATE
+    PINA_FIT_BINARY="$<TARGET_FILE:pina_fit>")
+  add_dependencies(tests_fit_tool_test pina_fit)
+  set_tests_properties(tests_fit_tool_test PROPERTIES LABELS integration)
+endif()

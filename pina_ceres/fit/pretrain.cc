@@ -235,6 +235,26 @@ bool SkinningKlTerm::Run(double const* const* parameters,
   return r.allFinite();
 }
 
+Avatar DefaultAvatarLayout() {
+  Avatar avatar;
+  avatar.shape_options.hidden_widths = {96, 96, 96, 96};
+  avatar.shape_options.skip_layers = {2};
+  avatar.shape_options.num_frequencies = 6;
+  avatar.skinning_options.hidden_widths = {64, 64, 64};
+  return avatar;
+}
+
+void ApplySolverOptions(const PretrainSolverOptions& solver,
+                        ceres::GradientProblemSolver::Options* options) {
+  options->line_search_direction_type = solver.line_search_direction;
+  options->line_search_type = solver.line_search_type;
+  options->nonlinear_conjugate_gradient_type =
+      solver.nonlinear_conjugate_gradient_type;
+  options->max_lbfgs_rank = solver.max_lbfgs_rank;
+  options->use_approximate_eigenvalue_bfgs_scaling =
+      solver.use_approximate_eigenvalue_bfgs_scaling;
+}
+
 TriangleMesh CanonicalBodyMesh(const BodyModel& body,
                                const Eigen::VectorXd& betas,
                                const PoseVector& canonical_pose) {
@@ -280,6 +300,11 @@ TriangleMesh ExtractCanonicalMesh(const Avatar& avatar,
     grid.resolution[axis] = std::max(
         2, static_cast<int>(std::ceil(extent[axis] / grid.voxel_size)) + 1);
   }
+  return ExtractCanonicalMesh(avatar, grid);
+}
+
+TriangleMesh ExtractCanonicalMesh(const Avatar& avatar,
+                                  const IsoSurfaceGrid& grid) {
   Eigen::Matrix3Xd points(3, grid.num_samples());
   int64_t index = 0;
   for (int k = 0; k < grid.resolution.z(); ++k) {
@@ -389,7 +414,14 @@ PretrainResult PretrainAvatar(
   BonePoints(
       canonical, options.bone_points_per_bone, &bone_points, &bone_weights);
 
-  const Eigen::VectorXd body_pose = BodyPoseOf(avatar.canonical_pose);
+  // Conditioned on a zero pose input: the proxy is the same at every pose, so
+  // the weights of the pose input get no gradient and stay as initialised
+  // (zero after geometric initialisation). Stage 2 then starts from a shape
+  // that does not depend on the pose. Conditioned on the canonical pose, they
+  // would act as extra biases and give an arbitrary shape at the frames'
+  // poses (measured on data_samples/walk: mean |SDF| at the observed points
+  // 57 mm before stage 2).
+  const Eigen::VectorXd body_pose = Eigen::VectorXd::Zero(kBodyPoseDim);
   const CanonicalSdfTerm sdf_term(
       &shape,
       ToMatrix(sdf_points),
@@ -449,14 +481,7 @@ PretrainResult PretrainAvatar(
             progress(row);
           });
       ceres::GradientProblemSolver::Options solver_options;
-      const PretrainSolverOptions& solver = *solve->solver;
-      solver_options.line_search_direction_type = solver.line_search_direction;
-      solver_options.line_search_type = solver.line_search_type;
-      solver_options.nonlinear_conjugate_gradient_type =
-          solver.nonlinear_conjugate_gradient_type;
-      solver_options.max_lbfgs_rank = solver.max_lbfgs_rank;
-      solver_options.use_approximate_eigenvalue_bfgs_scaling =
-          solver.use_approximate_eigenvalue_bfgs_scaling;
+      ApplySolverOptions(*solve->solver, &solver_options);
       solver_options.max_num_iterations = options.max_iterations;
       solver_options.max_solver_time_in_seconds =
           std::max(0.1, solve->time_limit);

@@ -25,6 +25,7 @@
 #ifndef PINA_CERES_FIT_PRETRAIN_H_
 #define PINA_CERES_FIT_PRETRAIN_H_
 
+#include <ceres/gradient_problem_solver.h>
 #include <ceres/types.h>
 
 #include <Eigen/Core>
@@ -37,6 +38,7 @@
 #include "pina_ceres/body/body_model.h"
 #include "pina_ceres/field/skinning_network.h"
 #include "pina_ceres/fit/avatar.h"
+#include "pina_ceres/geometry/iso_surface.h"
 #include "pina_ceres/geometry/triangle_mesh.h"
 
 namespace pina {
@@ -99,6 +101,10 @@ struct PretrainSolverOptions {
   int max_lbfgs_rank = 20;
   bool use_approximate_eigenvalue_bfgs_scaling = false;
 };
+
+// Copies `solver` into Ceres' options.
+void ApplySolverOptions(const PretrainSolverOptions& solver,
+                        ceres::GradientProblemSolver::Options* options);
 
 // Defaults by measurement (BENCHMARKS.md "Stage-1 pretraining"; one thread
 // per network, 45-60 s, shape network 96-128 x 4, skinning network 64 x 3).
@@ -197,6 +203,12 @@ struct PretrainResult {
   std::vector<PretrainSolveStats> solves;  // Skinning, then shape.
 };
 
+// The network layout chosen by measurement (BENCHMARKS.md "Stage-1
+// pretraining"; pina_pretrain's flag defaults): shape network 4 x 96 with the
+// input again at layer 2 and 6 encoding frequencies, skinning network 3 x 64;
+// no weights, mean shape, default body.
+Avatar DefaultAvatarLayout();
+
 // The body in the avatar's canonical pose (translation 0), the proxy of
 // canonical space.
 TriangleMesh CanonicalBodyMesh(const BodyModel& body,
@@ -231,6 +243,10 @@ TriangleMesh ExtractCanonicalMesh(const Avatar& avatar,
                                   const Eigen::Vector3d& min_corner,
                                   const Eigen::Vector3d& max_corner,
                                   int resolution);
+// The same on the samples of `grid` (every sample evaluated: the dense
+// reference for MISE, geometry/mise.h).
+TriangleMesh ExtractCanonicalMesh(const Avatar& avatar,
+                                  const IsoSurfaceGrid& grid);
 
 // The shape network's SDF at canonical points (3 x N), conditioned on `pose`,
 // batched and multithreaded.

@@ -6,12 +6,19 @@
 #include <cmath>
 
 #include "pina_ceres/body/default_body.h"
+#include "pina_ceres/body/motion.h"
 #include "pina_ceres/fit/term_objective.h"
 #include "pina_ceres/util/parallel.h"
 #include "tests/test_util.h"
 
 namespace pina {
 namespace {
+
+Eigen::Matrix3Xd ToPoints(const std::vector<Eigen::Vector3d>& points) {
+  Eigen::Matrix3Xd matrix(3, points.size());
+  for (size_t i = 0; i < points.size(); ++i) matrix.col(i) = points[i];
+  return matrix;
+}
 
 // A few hundred L-BFGS iterations on small networks and few samples: the errors
 // against the proxy body must fall well below those of the initial sphere and
@@ -76,6 +83,16 @@ TEST(Pretrain, ShapeAndSkinningApproachTheProxyBody) {
   mesh.BoundingBox(&mesh_min, &mesh_max);
   EXPECT_LT((mesh_min - body_min).cwiseAbs().maxCoeff(), 0.1);
   EXPECT_LT((mesh_max - body_max).cwiseAbs().maxCoeff(), 0.1);
+
+  // Stage 1 teaches no pose dependence: the pretrained shape is the same
+  // under the canonical pose's conditioning and a walking pose's.
+  ASSERT_TRUE(result.avatar.shape_options.pose_conditioning);
+  const Eigen::Matrix3Xd points = ToPoints(body_mesh.vertices);
+  const Eigen::VectorXd at_canonical =
+      EvaluateAvatarSdf(result.avatar, points, initial.canonical_pose);
+  const Eigen::VectorXd at_walk = EvaluateAvatarSdf(
+      result.avatar, points, MakeProceduralMotion("walk", 10).poses[3]);
+  EXPECT_LT((at_canonical - at_walk).cwiseAbs().maxCoeff(), 1e-12);
 }
 
 // Random distributions over the bones (columns sum to 1).

@@ -1,0 +1,646 @@
+#include "pina_ceres/fit/joint_fit.h"
+
+#include <ceres/ceres.h>
+#include <ceres/gradient_problem.h>
+#include <ceres/gradient_problem_solver.h>
+#include <ceres/iteration_callback.h>
+#include <glog/logging.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <numeric>
+#include <random>
+#include <unordered_set>
+#include <utility>
+
+#include "cost_functions/canonical_terms.h"
+#include "cost_functions/deformed_sdf_terms.h"
+#include "cost_functions/pose_residuals.h"
+#include "cost_functions/residual_term_cost_function.h"
+#include "pina_ceres/deform/canonical_skeleton.h"
+#include "pina_ceres/deform/network_skinning_field.h"
+#include "pina_ceres/fit/pretrain.h"
+#include "pina_ceres/fit/term_objective.h"
+#include "pina_ceres/geometry/mesh_distance.h"
+#include "pina_ceres/util/error.h"
+
+namespace pina {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// The networks, skeleton and search settings of one avatar, wired into a
+// DeformedAvatarModel (which points into this object: not copyable).
+struct AvatarContext {
+  AvatarContext(const BodyModel& body, const Avatar& avatar)
+      : poser(body, avatar.betas),
+        skeleton(poser, avatar.canonical_pose),
+        shape(avatar.shape_options),
+        skinning(avatar.skinning_options),
+        canonical_mesh(
+            CanonicalBodyMesh(body, avatar.betas, avatar.canonical_pose)) {
+    CHECK_EQ(static_cast<int>(avatar.shape_parameters.size()),
+             shape.num_parameters());
+    CHECK_EQ(static_cast<int>(avatar.skinning_parameters.size()),
+             skinning.num_parameters());
+    model.shape = &shape;
+    model.skinning = &skinning;
+    model.skeleton = &skeleton;
+    // 10 cm around the canonical body (as examples/track_pose): Broyden
+    // iterates wander a few centimetres in the body's thin direction.
+    Eigen::Vector3d box_min, box_max;
+    canonical_mesh.BoundingBox(&box_min, &box_max);
+    const Eigen::Vector3d margin = Eigen::Vector3d::Constant(0.1);
+    model.search.canonical_box =
+        Eigen::AlignedBox3d(box_min - margin, box_max + margin);
+    // Broyden on a grid of the skinning network (resampled whenever its
+    // weights change), Newton on the network: BENCHMARKS.md, ~5x faster.
+    model.search_grid =
+        std::make_shared<NetworkSkinningGridCache>(model.search.canonical_box);
+    model.newton_steps = 4;
+  }
+  AvatarContext(const AvatarContext&) = delete;
+  AvatarContext& operator=(const AvatarContext&) = delete;
+
+  BodyPoser poser;
+  CanonicalSkeleton skeleton;
+  ShapeNetwork shape;
+  SkinningNetwork skinning;
+  TriangleMesh canonical_mesh;
+  DeformedAvatarModel model;
+};
+
+// `count` distinct indices of [0, n) (all of them, shuffled, when count >= n).
+std::vector<int> SampleIndices(int n, int count, std::mt19937_64* random) {
+  std::vector<int> indices(n);
+  std::iota(indices.begin(), indices.end(), 0);
+  count = std::min(count, n);
+  for (int i = 0; i < count; ++i) {
+    std::uniform_int_distribution<int> pick(i, n - 1);
+    std::swap(indices[i], indices[pick(*random)]);
+  }
+  indices.resize(count);
+  return indices;
+}
+
+Eigen::Matrix3Xd Columns(const Eigen::Matrix3Xd& matrix,
+                         const std::vector<int>& indices,
+                         int begin,
+                         int end) {
+  Eigen::Matrix3Xd selected(3, end - begin);
+  for (int i = begin; i < end; ++i)
+    selected.col(i - begin) = matrix.col(indices[i]);
+  return selected;
+}
+
+// Cells of side `cell` holding an observed point: a query whose 27
+// neighbouring cells are all empty is at least `cell` away from every point.
+class OccupancyGrid {
+ public:
+  OccupancyGrid(const Eigen::Matrix3Xd& points, double cell) : cell_(cell) {
+    for (int i = 0; i < points.cols(); ++i)
+      cells_.insert(Key(Cell(points.col(i))));
+  }
+  bool Near(const Eigen::Vector3d& query) const {
+    const Eigen::Vector3i center = Cell(query);
+    for (int dx = -1; dx <= 1; ++dx) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dz = -1; dz <= 1; ++dz) {
+          if (cells_.count(Key(center + Eigen::Vector3i(dx, dy, dz)))) {
+            return true;
+          }
+        }
+      }
+    }
+    return false;
+  }
+
+ private:
+  Eigen::Vector3i Cell(const Eigen::Vector3d& point) const {
+    return (point / cell_).array().floor().cast<int>();
+  }
+  static int64_t Key(const Eigen::Vector3i& cell) {
+    // 21 bits per axis: +-10^6 cells, kilometres at centimetre cells.
+    const int64_t mask = (int64_t{1} << 21) - 1;
+    return ((cell.x() & mask) << 42) | ((cell.y() & mask) << 21) |
+           (cell.z() & mask);
+  }
+
+  double cell_;
+  std::unordered_set<int64_t> cells_;
+};
+
+// One round's samples of one frame.
+struct FrameSamples {
+  Eigen::Matrix3Xd surface_points;
+  Eigen::Matrix3Xd normal_points;
+  Eigen::Matrix3Xd normal_normals;
+  Eigen::Matrix3Xd off_points;
+  Eigen::VectorXd off_body_sdf;
+  Eigen::Matrix3Xd eikonal_points;
+};
+
+FrameSamples DrawSamples(const AvatarContext& context,
+                         const FitObservation& frame,
+                         const OccupancyGrid& occupancy,
+                         const PoseVector& pose,
+                         const Eigen::Vector3d& translation,
+                         const JointFitOptions& options,
+                         std::mt19937_64* random) {
+  FrameSamples samples;
+  const int num_points = static_cast<int>(frame.points.cols());
+  const std::vector<int> indices =
+      SampleIndices(num_points, options.surface_points, random);
+  const int num_surface = static_cast<int>(indices.size());
+  const int num_normals = std::min(options.normal_points, num_surface);
+  samples.surface_points = Columns(frame.points, indices, 0, num_surface);
+  samples.normal_points = Columns(frame.points, indices, 0, num_normals);
+  samples.normal_normals = Columns(frame.normals, indices, 0, num_normals);
+
+  // Off-surface: rejection sampling in the posed proxy's grown box, in
+  // batches (one batched signed-distance query each).
+  const TriangleMesh proxy = context.poser.PosedMesh(pose, translation);
+  const MeshDistanceField proxy_distance(proxy);
+  Eigen::Vector3d box_min, box_max;
+  proxy.BoundingBox(&box_min, &box_max);
+  box_min.array() -= options.off_surface_padding;
+  box_max.array() += options.off_surface_padding;
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<Eigen::Vector3d> kept;
+  std::vector<double> kept_sdf;
+  for (int attempt = 0; attempt < 20 && static_cast<int>(kept.size()) <
+                                            options.off_surface_points;
+       ++attempt) {
+    std::vector<Eigen::Vector3d> candidates;
+    for (int i = 0; i < 2 * options.off_surface_points; ++i) {
+      const Eigen::Vector3d t(unit(*random), unit(*random), unit(*random));
+      const Eigen::Vector3d candidate =
+          box_min + t.cwiseProduct(box_max - box_min);
+      if (!occupancy.Near(candidate)) candidates.push_back(candidate);
+    }
+    std::vector<double> sdf;
+    proxy_distance.SignedDistances(candidates, &sdf);
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      if (std::abs(sdf[i]) < options.off_surface_min_body_distance) continue;
+      if (static_cast<int>(kept.size()) == options.off_surface_points) break;
+      kept.push_back(candidates[i]);
+      kept_sdf.push_back(sdf[i]);
+    }
+  }
+  samples.off_points.resize(3, kept.size());
+  samples.off_body_sdf.resize(kept.size());
+  for (size_t i = 0; i < kept.size(); ++i) {
+    samples.off_points.col(i) = kept[i];
+    samples.off_body_sdf[i] = kept_sdf[i];
+  }
+
+  // Eikonal: canonical body vertices, jittered.
+  const int num_vertices = context.canonical_mesh.num_vertices();
+  const std::vector<int> vertices =
+      SampleIndices(num_vertices, options.eikonal_points, random);
+  std::normal_distribution<double> jitter(0.0, options.eikonal_sigma);
+  samples.eikonal_points.resize(3, vertices.size());
+  for (size_t i = 0; i < vertices.size(); ++i) {
+    samples.eikonal_points.col(i) =
+        context.canonical_mesh.vertices[vertices[i]] +
+        Eigen::Vector3d(jitter(*random), jitter(*random), jitter(*random));
+  }
+  return samples;
+}
+
+// A frame's loss terms for one round, and their losses (term cost = lambda x
+// mean over the term's samples).
+struct FrameTerms {
+  std::unique_ptr<OnSurfaceSdfTerm> surface;
+  std::unique_ptr<SurfaceNormalTerm> normal;
+  std::unique_ptr<OffSurfaceSdfTerm> off_surface;
+  std::unique_ptr<EikonalTerm> eikonal;
+  std::unique_ptr<ceres::LossFunction> surface_loss, normal_loss, off_loss,
+      eikonal_loss;
+};
+
+// lambda |r| / n for |r| >> scale (SoftLOneLoss: 1/2 rho(r^2) ~ scale |r|).
+std::unique_ptr<ceres::LossFunction> MeanL1Loss(double lambda,
+                                                double scale,
+                                                int count) {
+  return std::make_unique<ceres::ScaledLoss>(
+      new ceres::SoftLOneLoss(scale),
+      lambda / (scale * std::max(count, 1)),
+      ceres::TAKE_OWNERSHIP);
+}
+
+FrameTerms MakeFrameTerms(const AvatarContext& context,
+                          FrameSamples samples,
+                          const PoseVector& pose,
+                          const JointFitOptions& options) {
+  FrameTerms terms;
+  const int num_surface = static_cast<int>(samples.surface_points.cols());
+  const int num_normals = static_cast<int>(samples.normal_points.cols());
+  const int num_off = static_cast<int>(samples.off_points.cols());
+  const int num_eikonal = static_cast<int>(samples.eikonal_points.cols());
+  terms.surface = std::make_unique<OnSurfaceSdfTerm>(
+      context.model, std::move(samples.surface_points), 1.0);
+  terms.surface_loss =
+      MeanL1Loss(options.sdf_weight, options.sdf_loss_scale, num_surface);
+  if (num_normals > 0 && options.normal_weight > 0) {
+    terms.normal =
+        std::make_unique<SurfaceNormalTerm>(context.model,
+                                            std::move(samples.normal_points),
+                                            std::move(samples.normal_normals),
+                                            1.0);
+    terms.normal_loss = MeanL1Loss(
+        options.normal_weight, options.normal_loss_scale, num_normals);
+  }
+  if (num_off > 0 && options.off_surface_weight > 0) {
+    terms.off_surface =
+        std::make_unique<OffSurfaceSdfTerm>(context.model,
+                                            std::move(samples.off_points),
+                                            std::move(samples.off_body_sdf),
+                                            1.0);
+    terms.off_loss =
+        MeanL1Loss(options.off_surface_weight, options.sdf_loss_scale, num_off);
+  }
+  if (num_eikonal > 0 && options.eikonal_weight > 0) {
+    terms.eikonal = std::make_unique<EikonalTerm>(
+        &context.shape,
+        std::move(samples.eikonal_points),
+        Eigen::VectorXd(pose.tail<kNumPoseParameters - 3>()),
+        1.0);
+    // 1/2 (2 lambda / n) r^2 = lambda r^2 / n.
+    terms.eikonal_loss = std::make_unique<ceres::ScaledLoss>(
+        nullptr,
+        2.0 * options.eikonal_weight / num_eikonal,
+        ceres::TAKE_OWNERSHIP);
+  }
+  return terms;
+}
+
+// Appends a row per solver iteration.
+class RecordingCallback : public ceres::IterationCallback {
+ public:
+  RecordingCallback(
+      int round,
+      const std::string& stage,
+      Clock::time_point start,
+      std::vector<JointFitIteration>* rows,
+      const std::function<void(const JointFitIteration&)>* progress)
+      : round_(round),
+        stage_(stage),
+        start_(start),
+        rows_(rows),
+        progress_(progress) {}
+  ceres::CallbackReturnType operator()(
+      const ceres::IterationSummary& summary) override {
+    JointFitIteration row;
+    row.round = round_;
+    row.stage = stage_;
+    row.iteration = summary.iteration;
+    row.seconds = SecondsSince(start_);
+    row.cost = summary.cost;
+    rows_->push_back(row);
+    if (*progress_) (*progress_)(row);
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  int round_;
+  std::string stage_;
+  Clock::time_point start_;
+  std::vector<JointFitIteration>* rows_;
+  const std::function<void(const JointFitIteration&)>* progress_;
+};
+
+// The objective over the first `num_free` entries of a TermObjective's flat
+// parameter vector, the rest held at `fixed` (the network step: networks
+// free, poses fixed). Not owned.
+class PrefixObjective : public ceres::FirstOrderFunction {
+ public:
+  PrefixObjective(const TermObjective* objective,
+                  std::vector<double> parameters,
+                  int num_free)
+      : objective_(objective),
+        parameters_(std::move(parameters)),
+        gradient_(parameters_.size()),
+        num_free_(num_free) {}
+  int NumParameters() const override { return num_free_; }
+  bool Evaluate(const double* free,
+                double* cost,
+                double* gradient) const override {
+    std::copy(free, free + num_free_, parameters_.begin());
+    if (!objective_->Evaluate(
+            parameters_.data(),
+            cost,
+            gradient != nullptr ? gradient_.data() : nullptr)) {
+      return false;
+    }
+    if (gradient != nullptr) {
+      std::copy(gradient_.begin(), gradient_.begin() + num_free_, gradient);
+    }
+    return true;
+  }
+
+ private:
+  const TermObjective* objective_;
+  mutable std::vector<double> parameters_;
+  mutable std::vector<double> gradient_;
+  int num_free_;
+};
+
+}  // namespace
+
+FitObservation ObservationInWorld(const std::string& name,
+                                  const std::vector<Eigen::Vector3d>& points,
+                                  const std::vector<Eigen::Vector3d>& normals,
+                                  const Eigen::Isometry3d& world_from_cam) {
+  PINA_INPUT_CHECK(!points.empty(), name, ": no observed points");
+  PINA_INPUT_CHECK(points.size() == normals.size(),
+                   name,
+                   ": ",
+                   points.size(),
+                   " points but ",
+                   normals.size(),
+                   " normals");
+  FitObservation observation;
+  observation.name = name;
+  observation.points.resize(3, points.size());
+  observation.normals.resize(3, points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    observation.points.col(i) = world_from_cam * points[i];
+    observation.normals.col(i) = world_from_cam.linear() * normals[i];
+  }
+  return observation;
+}
+
+std::vector<FrameSurfaceError> EvaluateSurfaceErrors(
+    const BodyModel& body,
+    const Avatar& avatar,
+    const std::vector<FitObservation>& frames,
+    const PoseSequence& poses,
+    int max_points,
+    uint64_t seed) {
+  CHECK_EQ(static_cast<int>(frames.size()), poses.num_frames());
+  const AvatarContext context(body, avatar);
+  std::vector<double> shape_weights = avatar.shape_parameters;
+  std::vector<double> skinning_weights = avatar.skinning_parameters;
+  std::mt19937_64 random(seed);
+  std::vector<FrameSurfaceError> errors(frames.size());
+  for (size_t f = 0; f < frames.size(); ++f) {
+    const int num_points = static_cast<int>(frames[f].points.cols());
+    const std::vector<int> indices =
+        SampleIndices(num_points, max_points, &random);
+    const int count = static_cast<int>(indices.size());
+    const OnSurfaceSdfTerm term(
+        context.model, Columns(frames[f].points, indices, 0, count), 1.0);
+    PoseVector pose = poses.poses[f];
+    Eigen::Vector3d translation = poses.translations[f];
+    const double* parameters[] = {shape_weights.data(),
+                                  skinning_weights.data(),
+                                  pose.data(),
+                                  translation.data()};
+    Eigen::VectorXd residuals(count);
+    const bool ok =
+        term.Evaluate(parameters, 0, count, residuals.data(), nullptr, nullptr);
+    const int with_root = count - term.num_without_root();
+    errors[f].without_root_fraction =
+        static_cast<double>(term.num_without_root()) / std::max(count, 1);
+    errors[f].mean_abs_sdf = ok && with_root > 0
+                                 ? residuals.cwiseAbs().sum() / with_root
+                                 : std::numeric_limits<double>::infinity();
+  }
+  return errors;
+}
+
+JointFitResult FitAvatarToFrames(
+    const BodyModel& body,
+    const Avatar& initial,
+    const std::vector<FitObservation>& frames,
+    const PoseSequence& initial_poses,
+    const JointFitOptions& options,
+    const std::function<void(const JointFitIteration&)>& progress) {
+  const Clock::time_point start = Clock::now();
+  const int num_frames = static_cast<int>(frames.size());
+  PINA_INPUT_CHECK(num_frames > 0, "no frames to fit");
+  PINA_INPUT_CHECK(initial_poses.num_frames() == num_frames,
+                   "initial poses: ",
+                   initial_poses.num_frames(),
+                   " frames, but ",
+                   num_frames,
+                   " observed frames");
+  for (const FitObservation& frame : frames) {
+    PINA_INPUT_CHECK(
+        frame.points.cols() > 0, frame.name, ": no observed points");
+    PINA_INPUT_CHECK(frame.points.cols() == frame.normals.cols(),
+                     frame.name,
+                     ": points and normals differ in number");
+  }
+  CHECK_GT(options.surface_points, 0);
+
+  JointFitResult result;
+  result.avatar = initial;
+  result.poses = initial_poses;
+  result.poses.betas = initial.betas;
+  result.initial_errors = EvaluateSurfaceErrors(body,
+                                                initial,
+                                                frames,
+                                                result.poses,
+                                                options.num_evaluation_points,
+                                                options.seed + 7919);
+
+  const AvatarContext context(body, initial);
+  const int num_shape = context.shape.num_parameters();
+  const int num_skinning = context.skinning.num_parameters();
+  std::vector<double> shape_weights = initial.shape_parameters;
+  std::vector<double> skinning_weights = initial.skinning_parameters;
+  std::vector<PoseVector>& poses = result.poses.poses;
+  std::vector<Eigen::Vector3d>& translations = result.poses.translations;
+
+  std::vector<OccupancyGrid> occupancy;
+  occupancy.reserve(num_frames);
+  for (const FitObservation& frame : frames) {
+    occupancy.emplace_back(frame.points,
+                           options.off_surface_min_observation_distance);
+  }
+  std::mt19937_64 random(options.seed);
+
+  for (int round = 0; round < options.max_rounds; ++round) {
+    if (SecondsSince(start) >= options.time_limit_seconds) break;
+    std::vector<FrameTerms> terms;
+    terms.reserve(num_frames);
+    for (int f = 0; f < num_frames; ++f) {
+      terms.push_back(MakeFrameTerms(context,
+                                     DrawSamples(context,
+                                                 frames[f],
+                                                 occupancy[f],
+                                                 poses[f],
+                                                 translations[f],
+                                                 options,
+                                                 &random),
+                                     poses[f],
+                                     options));
+    }
+
+    if (options.optimize_poses) {
+      ResidualTermCache cache;
+      ceres::Problem::Options problem_options;
+      problem_options.evaluation_callback = &cache;
+      problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+      ceres::Problem problem(problem_options);
+      auto add_term = [&](const ResidualTerm* term,
+                          const ceres::LossFunction* loss,
+                          int f) {
+        if (term == nullptr) return;
+        const std::vector<double*> blocks = {shape_weights.data(),
+                                             skinning_weights.data(),
+                                             poses[f].data(),
+                                             translations[f].data()};
+        const int index = cache.AddTerm(term, blocks);
+        for (int s = 0; s < term->num_samples(); ++s) {
+          problem.AddResidualBlock(
+              new ResidualTermCostFunction(term, s, &cache, index),
+              const_cast<ceres::LossFunction*>(loss),
+              blocks);
+        }
+      };
+      PoseResidualWeights prior_weights;
+      prior_weights.rotation = options.initial_pose_rotation_weight;
+      prior_weights.translation = options.initial_pose_translation_weight;
+      PoseResidualWeights temporal_weights;
+      temporal_weights.rotation = options.temporal_rotation_weight;
+      temporal_weights.translation = options.temporal_translation_weight;
+      for (int f = 0; f < num_frames; ++f) {
+        add_term(terms[f].surface.get(), terms[f].surface_loss.get(), f);
+        add_term(terms[f].off_surface.get(), terms[f].off_loss.get(), f);
+        if (options.pose_step_normals) {
+          add_term(terms[f].normal.get(), terms[f].normal_loss.get(), f);
+        }
+        problem.AddResidualBlock(
+            new InitialPoseCost(initial_poses.poses[f],
+                                initial_poses.translations[f],
+                                prior_weights),
+            nullptr,
+            poses[f].data(),
+            translations[f].data());
+        if (f > 0) {
+          problem.AddResidualBlock(new TemporalSmoothnessCost(temporal_weights),
+                                   nullptr,
+                                   poses[f - 1].data(),
+                                   translations[f - 1].data(),
+                                   poses[f].data(),
+                                   translations[f].data());
+        }
+      }
+      problem.SetParameterBlockConstant(shape_weights.data());
+      problem.SetParameterBlockConstant(skinning_weights.data());
+      cache.SetProblem(&problem);
+
+      ceres::Solver::Options solver_options;
+      solver_options.linear_solver_type =
+          num_frames == 1 ? ceres::DENSE_QR : ceres::SPARSE_NORMAL_CHOLESKY;
+      if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(
+              solver_options.sparse_linear_algebra_library_type)) {
+        solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+      }
+      solver_options.max_num_iterations = options.pose_iterations;
+      // At most half of the time left when the networks follow, so that a
+      // short budget is not spent on poses alone.
+      const double time_left = options.time_limit_seconds - SecondsSince(start);
+      solver_options.max_solver_time_in_seconds = std::max(
+          0.5, options.optimize_networks ? 0.5 * time_left : time_left);
+      solver_options.num_threads = 1;  // The terms parallelise themselves.
+      solver_options.logging_type = ceres::SILENT;
+      RecordingCallback callback(
+          round, "poses", start, &result.iterations, &progress);
+      solver_options.callbacks.push_back(&callback);
+      ceres::Solver::Summary summary;
+      ceres::Solve(solver_options, &problem, &summary);
+      VLOG(1) << "round " << round << " poses: " << summary.BriefReport();
+    }
+
+    if (options.optimize_networks &&
+        SecondsSince(start) < options.time_limit_seconds) {
+      std::vector<int> block_sizes = {num_shape, num_skinning};
+      for (int f = 0; f < num_frames; ++f) {
+        block_sizes.push_back(kNumPoseParameters);
+        block_sizes.push_back(3);
+      }
+      TermObjective objective(block_sizes);
+      for (int f = 0; f < num_frames; ++f) {
+        const std::vector<int> blocks = {0, 1, 2 + 2 * f, 3 + 2 * f};
+        const FrameTerms& t = terms[f];
+        objective.AddTerm("sdf", t.surface.get(), blocks, t.surface_loss.get());
+        if (t.normal) {
+          objective.AddTerm(
+              "normal", t.normal.get(), blocks, t.normal_loss.get());
+        }
+        if (t.off_surface) {
+          objective.AddTerm(
+              "off_surface", t.off_surface.get(), blocks, t.off_loss.get());
+        }
+        if (t.eikonal) {
+          objective.AddTerm(
+              "eikonal", t.eikonal.get(), {0}, t.eikonal_loss.get());
+        }
+      }
+      std::vector<double> parameters(objective.NumParameters());
+      std::copy(shape_weights.begin(), shape_weights.end(), parameters.begin());
+      std::copy(skinning_weights.begin(),
+                skinning_weights.end(),
+                parameters.begin() + num_shape);
+      for (int f = 0; f < num_frames; ++f) {
+        std::copy(poses[f].data(),
+                  poses[f].data() + kNumPoseParameters,
+                  parameters.begin() + objective.block_offset(2 + 2 * f));
+        std::copy(translations[f].data(),
+                  translations[f].data() + 3,
+                  parameters.begin() + objective.block_offset(3 + 2 * f));
+      }
+      const int num_free = num_shape + num_skinning;
+      std::vector<double> free(parameters.begin(),
+                               parameters.begin() + num_free);
+      const ceres::GradientProblem problem(
+          new PrefixObjective(&objective, parameters, num_free));
+      ceres::GradientProblemSolver::Options solver_options;
+      ApplySolverOptions(options.network_solver, &solver_options);
+      solver_options.max_num_iterations = options.network_iterations;
+      solver_options.max_solver_time_in_seconds =
+          std::max(1.0, options.time_limit_seconds - SecondsSince(start));
+      solver_options.function_tolerance = 1e-12;
+      solver_options.gradient_tolerance = 1e-14;
+      solver_options.parameter_tolerance = 1e-14;
+      solver_options.logging_type = ceres::SILENT;
+      RecordingCallback callback(
+          round, "networks", start, &result.iterations, &progress);
+      solver_options.callbacks.push_back(&callback);
+      ceres::GradientProblemSolver::Summary summary;
+      ceres::Solve(solver_options, problem, free.data(), &summary);
+      VLOG(1) << "round " << round << " networks: " << summary.BriefReport();
+      if (summary.IsSolutionUsable()) {
+        std::copy(
+            free.begin(), free.begin() + num_shape, shape_weights.begin());
+        std::copy(
+            free.begin() + num_shape, free.end(), skinning_weights.begin());
+      }
+    }
+    result.rounds = round + 1;
+  }
+
+  result.avatar.shape_parameters = shape_weights;
+  result.avatar.skinning_parameters = skinning_weights;
+  result.final_errors = EvaluateSurfaceErrors(body,
+                                              result.avatar,
+                                              frames,
+                                              result.poses,
+                                              options.num_evaluation_points,
+                                              options.seed + 7919);
+  result.seconds = SecondsSince(start);
+  return result;
+}
+
+}  // namespace pina

@@ -1,0 +1,135 @@
+// pina_animate end to end on a tiny avatar (small networks, sphere-initialised
+// shape, untrained skinning): two frames of an unseen procedural motion and of
+// a pose-sequence file, and bad inputs that must fail with one line on stderr
+// and no output.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "pina_ceres/body/motion.h"
+#include "pina_ceres/field/shape_network.h"
+#include "pina_ceres/field/skinning_network.h"
+#include "pina_ceres/fit/avatar.h"
+#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/util/file.h"
+#include "tests/test_util.h"
+
+#ifndef PINA_ANIMATE_BINARY
+#error "PINA_ANIMATE_BINARY must name the pina_animate executable"
+#endif
+
+namespace pina {
+namespace {
+
+namespace fs = std::filesystem;
+
+ToolRun RunAnimate(const std::string& cwd, const std::string& arguments) {
+  return RunTool(PINA_ANIMATE_BINARY, cwd, arguments, "OMP_NUM_THREADS=1");
+}
+
+// root/tiny.avatar: a sphere of radius 0.4 about the canonical origin.
+void WriteTinyAvatar(const std::string& root) {
+  Avatar avatar;
+  avatar.shape_options.hidden_widths = {16, 16};
+  avatar.shape_options.skip_layers = {};
+  avatar.shape_options.num_frequencies = 1;
+  avatar.skinning_options.hidden_widths = {16};
+  const ShapeNetwork shape(avatar.shape_options);
+  avatar.shape_parameters.resize(shape.num_parameters());
+  shape.InitializeGeometric(0.4,
+                            1,
+                            avatar.shape_parameters.data(),
+                            /*spherical_quadrature=*/true);
+  const SkinningNetwork skinning(avatar.skinning_options);
+  avatar.skinning_parameters.resize(skinning.num_parameters());
+  skinning.Initialize(1, avatar.skinning_parameters.data());
+  WriteAvatar(JoinPath(root, "tiny.avatar"), avatar);
+}
+
+const char kSmallMise[] = " --mise_base_resolution=8 --mise_upsampling_steps=2";
+
+void ExpectTwoMeshes(const std::string& out) {
+  for (const char* name : {"000000.ply", "000001.ply"}) {
+    const TriangleMesh mesh =
+        ReadMesh(JoinPath(out, "meshes/" + std::string(name)));
+    EXPECT_GT(mesh.num_faces(), 100) << name;
+  }
+  EXPECT_FALSE(fs::exists(JoinPath(out, "meshes/000002.ply")));
+  std::ifstream log(JoinPath(out, "pina_animate.log"));
+  const std::string text((std::istreambuf_iterator<char>(log)),
+                         std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("frame 2/2"), std::string::npos) << text;
+}
+
+void ExpectOneLineErrorAndNoOutput(const ToolRun& result,
+                                   const std::string& out,
+                                   const std::string& expected) {
+  EXPECT_EQ(result.exit_status, 1) << result.err;
+  EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1)
+      << result.err;
+  EXPECT_EQ(result.err.rfind("error: ", 0), 0u) << result.err;
+  EXPECT_NE(result.err.find(expected), std::string::npos) << result.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(AnimateTool, WritesOneMeshPerFrameOfAProceduralMotion) {
+  const std::string root = MakeTestDir();
+  WriteTinyAvatar(root);
+  const ToolRun result = RunAnimate(
+      root,
+      std::string("--avatar=tiny.avatar --motion=squat --num_frames=2 "
+                  "--output_dir=out") +
+          kSmallMise);
+  ASSERT_EQ(result.exit_status, 0) << result.err;
+  ExpectTwoMeshes(JoinPath(root, "out"));
+}
+
+TEST(AnimateTool, WritesOneMeshPerFrameOfAPoseSequence) {
+  const std::string root = MakeTestDir();
+  WriteTinyAvatar(root);
+  WritePoseSequence(JoinPath(root, "reach.npz"),
+                    MakeProceduralMotion("reach", 5));
+  const ToolRun result = RunAnimate(
+      root,
+      std::string("--avatar=tiny.avatar --motion=reach.npz --num_frames=2 "
+                  "--output_dir=out") +
+          kSmallMise);
+  ASSERT_EQ(result.exit_status, 0) << result.err;
+  ExpectTwoMeshes(JoinPath(root, "out"));
+}
+
+TEST(AnimateTool, BadInputsFailWithOneLine) {
+  const std::string root = MakeTestDir();
+  WriteTinyAvatar(root);
+  const std::string out = JoinPath(root, "out");
+  ExpectOneLineErrorAndNoOutput(
+      RunAnimate(root,
+                 "--avatar=tiny.avatar --motion=moonwalk --output_dir=out"),
+      out,
+      "unknown motion 'moonwalk'");
+  ExpectOneLineErrorAndNoOutput(
+      RunAnimate(root,
+                 "--avatar=missing.avatar --motion=squat --output_dir=out"),
+      out,
+      "missing.avatar");
+  {
+    std::ofstream bad(JoinPath(root, "bad.npz"));
+    bad << "not a zip archive";
+  }
+  ExpectOneLineErrorAndNoOutput(
+      RunAnimate(root,
+                 "--avatar=tiny.avatar --motion=bad.npz --output_dir=out"),
+      out,
+      "bad.npz");
+  ExpectOneLineErrorAndNoOutput(
+      RunAnimate(root,
+                 "--avatar=tiny.avatar --motion=reach.npz --output_dir=out"),
+      out,
+      "reach.npz");  // Missing file.
+}
+
+}  // namespace
+}  // namespace pina

@@ -1,0 +1,203 @@
+// pina_animate: a learned avatar animated with a motion it was not trained on.
+// Each frame's mesh is the avatar's canonical shape at the frame's pose
+// conditioning (MISE, pina_ceres/geometry/mise.h), forward-skinned with the
+// avatar's skinning network (pina_ceres/fit/avatar_mesh.h).
+//
+//   pina_animate --avatar=A.avatar --motion=NAME|poses.npz --output_dir=OUT
+//                [--num_frames=N] [--turn_degrees=0] [--body_model=smpl.npz]
+//                [--mise_base_resolution=32] [--mise_upsampling_steps=2]
+//
+// NAME is a procedural motion of pina_ceres/body/motion.h (the unseen test
+// motions are squat, arm_raise, reach, twist); a .npz is a pose sequence
+// (poses (N, 72), trans (N, 3)); its betas are ignored, the avatar keeps its
+// own shape. Writes OUT/meshes/NNNNNN.ply, one per frame,
+// and OUT/pina_animate.log.
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "pina_ceres/body/body_model.h"
+#include "pina_ceres/body/motion.h"
+#include "pina_ceres/data/sequence_flags.h"  // --body_model.
+#include "pina_ceres/deform/canonical_skeleton.h"
+#include "pina_ceres/fit/avatar.h"
+#include "pina_ceres/fit/avatar_mesh.h"
+#include "pina_ceres/geometry/mise.h"
+#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/util/error.h"
+#include "pina_ceres/util/file.h"
+#include "pina_ceres/util/tool_main.h"
+
+DEFINE_string(avatar, "", "The .avatar file to animate.");
+DEFINE_string(motion,
+              "",
+              "A procedural motion name (squat, arm_raise, reach, twist are "
+              "not seen in training; walk, turn are) or a pose-sequence .npz.");
+DEFINE_string(output_dir, "", "Folder for meshes/ and the log.");
+DEFINE_int32(num_frames,
+             0,
+             "Frames to write: for a procedural motion the length of its "
+             "cycle (0 = 60), for a .npz the first N frames (0 = all).");
+DEFINE_double(turn_degrees,
+              0.0,
+              "Procedural motions: total rotation about the vertical axis.");
+DEFINE_int32(mise_base_resolution,
+             32,
+             "MISE cells along the canonical box's longest side, coarsest.");
+DEFINE_int32(mise_upsampling_steps,
+             2,
+             "MISE subdivisions (final cells = base * 2^steps).");
+
+namespace pina {
+namespace {
+
+constexpr int kDefaultProceduralFrames = 60;
+
+bool EndsWith(const std::string& text, const std::string& suffix) {
+  return text.size() >= suffix.size() &&
+         text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+PoseSequence LoadMotion(const std::string& motion, int num_frames) {
+  if (EndsWith(motion, ".npz")) {
+    PoseSequence sequence = ReadPoseSequence(motion);
+    PINA_INPUT_CHECK(num_frames <= sequence.num_frames(),
+                     motion,
+                     ": --num_frames=",
+                     num_frames,
+                     " but the sequence has ",
+                     sequence.num_frames(),
+                     " frames");
+    if (num_frames > 0) {
+      sequence.poses.resize(num_frames);
+      sequence.translations.resize(num_frames);
+    }
+    return sequence;
+  }
+  const std::vector<std::string>& names = ProceduralMotionNames();
+  if (std::find(names.begin(), names.end(), motion) == names.end()) {
+    std::string list;
+    for (const std::string& name : names) list += " " + name;
+    PINA_INPUT_CHECK(false,
+                     "--motion: unknown motion '",
+                     motion,
+                     "'; expected a pose-sequence .npz or one of:",
+                     list);
+  }
+  return MakeProceduralMotion(
+      motion,
+      num_frames > 0 ? num_frames : kDefaultProceduralFrames,
+      FLAGS_turn_degrees);
+}
+
+std::string FrameFileName(int frame) {
+  char name[32];
+  snprintf(name, sizeof(name), "%06d.ply", frame);
+  return name;
+}
+
+int Run() {
+  const std::string output_dir = ResolveFlagPath("output_dir");
+  const std::string avatar_path = ResolveFlagPath("avatar");
+  const std::string motion_name =
+      EndsWith(FLAGS_motion, ".npz") ? ResolveFlagPath("motion") : FLAGS_motion;
+  PINA_INPUT_CHECK(!output_dir.empty(),
+                   "no output folder given (--output_dir)");
+  PINA_INPUT_CHECK(!avatar_path.empty(), "no avatar given (--avatar)");
+  PINA_INPUT_CHECK(!FLAGS_motion.empty(),
+                   "no motion given (--motion=NAME or poses.npz)");
+  PINA_INPUT_CHECK(FLAGS_num_frames >= 0, "--num_frames must be >= 0");
+  PINA_INPUT_CHECK(
+      FLAGS_mise_base_resolution >= 2 && FLAGS_mise_base_resolution <= 1024,
+      "--mise_base_resolution must be in 2..1024");
+  PINA_INPUT_CHECK(
+      FLAGS_mise_upsampling_steps >= 0 && FLAGS_mise_upsampling_steps <= 6,
+      "--mise_upsampling_steps must be in 0..6");
+  // Everything is read before anything is written: bad input leaves no
+  // output behind.
+  const Avatar avatar = ReadAvatar(avatar_path);
+  PINA_INPUT_CHECK(avatar.skinning_options.num_bones == kNumJoints,
+                   avatar_path,
+                   ": the skinning network has ",
+                   avatar.skinning_options.num_bones,
+                   " bones, expected ",
+                   kNumJoints);
+  const std::string body_path = FLAGS_body_model.empty()
+                                    ? avatar.body_model
+                                    : ResolveFlagPath("body_model");
+  const BodyModel body = LoadBodyModelOrDefault(body_path);
+  PINA_INPUT_CHECK(avatar.betas.size() <= body.num_betas(),
+                   avatar_path,
+                   ": ",
+                   avatar.betas.size(),
+                   " betas but the body model has ",
+                   body.num_betas());
+  const PoseSequence motion = LoadMotion(motion_name, FLAGS_num_frames);
+  MiseOptions mise;
+  mise.base_resolution = FLAGS_mise_base_resolution;
+  mise.num_upsampling_steps = FLAGS_mise_upsampling_steps;
+
+  const std::string mesh_dir = JoinPath(output_dir, "meshes");
+  CreateDirectories(mesh_dir);
+  LogToFile(JoinPath(output_dir, "pina_animate.log"));
+  const int num_frames = motion.num_frames();
+  LOG(INFO) << "pina_animate: " << avatar_path << ", body '" << body.source
+            << "', motion " << motion_name << " (" << num_frames
+            << " frames), MISE " << mise.base_resolution << " x 2^"
+            << mise.num_upsampling_steps;
+
+  const CanonicalSkeleton skeleton(BodyPoser(body, avatar.betas),
+                                   avatar.canonical_pose);
+  const Eigen::AlignedBox3d box = CanonicalAvatarBox(avatar, body);
+  // Without pose conditioning the canonical shape is the same in every
+  // frame: extract it once.
+  TriangleMesh fixed_canonical;
+  if (!avatar.shape_options.pose_conditioning) {
+    fixed_canonical =
+        CanonicalAvatarMesh(avatar, avatar.canonical_pose, box, mise);
+  }
+  const auto start = std::chrono::steady_clock::now();
+  for (int frame = 0; frame < num_frames; ++frame) {
+    const PoseVector& pose = motion.poses[frame];
+    const TriangleMesh canonical =
+        avatar.shape_options.pose_conditioning
+            ? CanonicalAvatarMesh(avatar, pose, box, mise)
+            : fixed_canonical;
+    PINA_INPUT_CHECK(canonical.num_faces() > 0,
+                     avatar_path,
+                     ": the shape network has no surface in the canonical box "
+                     "at frame ",
+                     frame);
+    const TriangleMesh posed = SkinCanonicalMesh(
+        avatar, skeleton, canonical, pose, motion.translations[frame]);
+    WriteMesh(JoinPath(mesh_dir, FrameFileName(frame)), posed);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+            .count();
+    LOG(INFO) << "frame " << frame + 1 << "/" << num_frames << ": "
+              << posed.num_vertices() << " vertices, " << seconds
+              << " s, about "
+              << seconds / (frame + 1) * (num_frames - frame - 1) << " s left";
+  }
+  LOG(INFO) << "wrote " << num_frames << " meshes to " << mesh_dir;
+  return 0;
+}
+
+}  // namespace
+}  // namespace pina
+
+int main(int argc, char** argv) {
+  return pina::RunTool(
+      argc,
+      argv,
+      "Animates a learned avatar with a procedural motion or a pose "
+      "sequence.\n"
+      "  pina_animate --avatar=A.avatar --motion=NAME|poses.npz "
+      "--output_dir=OUT",
+      pina::Run);
+}

@@ -1,0 +1,331 @@
+// pina_fit: PINA on one RGB-D sequence. Stage 1 pretrains the avatar on the
+// proxy body (unless --avatar gives one), stage 2 optimises the shape and
+// skinning networks and every frame's pose against the depth frames
+// (pina_ceres/fit/joint_fit.h).
+//
+//   pina_fit --flagfile=seq.flags --output_dir=OUT [--avatar=A.avatar]
+//            [--init_poses=init_poses.npz] [--time_limit=600]
+//
+// Initial poses: the sequence's --init_poses; without one, the body is fitted
+// to every frame first (pina_init's fitter; written to OUT/init_poses.npz).
+// Frames an initial-poses file marks invalid (`valid` = 0) are left out.
+// Writes OUT/fitted.avatar, OUT/poses.npz (the optimised poses of every
+// frame, layout of ReadPoseSequence, plus valid and mean_abs_sdf (metres)),
+// OUT/canonical.ply (the avatar in canonical space), OUT/meshes/NNNNNN.ply (the
+// avatar posed at every --mesh_every-th fitted frame, world coordinates),
+// OUT/losses.csv (stage, round, iteration, seconds, loss), OUT/frame_errors.csv
+// (mean |SDF| of each frame's observed points before and after, millimetres)
+// and OUT/pina_fit.log. Every input is read and checked before anything is
+// written.
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+#include <malloc.h>
+
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "pina_ceres/body/body_model.h"
+#include "pina_ceres/data/prepared_frame.h"
+#include "pina_ceres/data/sequence.h"
+#include "pina_ceres/data/sequence_flags.h"
+#include "pina_ceres/fit/avatar.h"
+#include "pina_ceres/fit/avatar_mesh.h"
+#include "pina_ceres/fit/joint_fit.h"
+#include "pina_ceres/fit/pretrain.h"
+#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/init/sequence_init.h"
+#include "pina_ceres/synth/synthetic_sequence.h"
+#include "pina_ceres/util/error.h"
+#include "pina_ceres/util/file.h"
+#include "pina_ceres/util/parallel.h"
+#include "pina_ceres/util/tool_main.h"
+
+DEFINE_string(output_dir, "", "Folder for the avatar, poses, meshes, CSVs.");
+DEFINE_string(avatar,
+              "",
+              "A pretrained .avatar (pina_pretrain) to start from; empty: "
+              "pretrain here on the initial poses' body shape.");
+DEFINE_double(pretrain_time,
+              60.0,
+              "Seconds of stage-1 pretraining (without --avatar).");
+DEFINE_double(time_limit, 600.0, "Seconds of stage 2 (the joint fit).");
+DEFINE_int32(surface_points,
+             pina::JointFitOptions().surface_points,
+             "Observed points per frame and round (on-surface SDF term).");
+DEFINE_int32(normal_points,
+             pina::JointFitOptions().normal_points,
+             "Of those, points with the normal term.");
+DEFINE_int32(off_surface_points,
+             pina::JointFitOptions().off_surface_points,
+             "Off-surface points per frame and round.");
+DEFINE_int32(network_iterations,
+             pina::JointFitOptions().network_iterations,
+             "L-BFGS iterations of the networks per round.");
+DEFINE_int32(pose_iterations,
+             pina::JointFitOptions().pose_iterations,
+             "Levenberg-Marquardt iterations of the poses per round.");
+DEFINE_bool(optimize_poses,
+            true,
+            "Refine the poses (PINA); off: the initial poses are kept.");
+DEFINE_int32(init_max_points,
+             1000,
+             "Observed points per frame for the body fit when no initial "
+             "poses are given.");
+DEFINE_string(keypoints_dir,
+              "",
+              "OpenPose BODY_25 JSON files for that body fit (optional).");
+DEFINE_int32(mesh_every,
+             1,
+             "Write the posed mesh of every n-th fitted frame (0: none).");
+DEFINE_int32(mise_base_resolution, 32, "MISE coarse cells (longest side).");
+DEFINE_int32(mise_upsampling_steps,
+             2,
+             "MISE subdivisions (final cells = base x 2^steps).");
+DEFINE_uint64(seed, 1, "Random seed.");
+
+namespace pina {
+namespace {
+
+std::string FrameFileName(int frame_index, const char* extension) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d%s", frame_index, extension);
+  return name;
+}
+
+int Run() {
+  const SequenceOptions options = SequenceOptionsFromFlags();
+  PINA_INPUT_CHECK(!options.output_dir.empty(),
+                   "no output folder given (--output_dir)");
+  PINA_INPUT_CHECK(FLAGS_time_limit > 0 && FLAGS_pretrain_time > 0,
+                   "--time_limit and --pretrain_time must be positive");
+  PINA_INPUT_CHECK(FLAGS_surface_points > 0 && FLAGS_normal_points >= 0 &&
+                       FLAGS_off_surface_points >= 0 &&
+                       FLAGS_init_max_points > 0,
+                   "point counts must be positive");
+  PINA_INPUT_CHECK(FLAGS_mesh_every >= 0, "--mesh_every must be >= 0");
+  PINA_INPUT_CHECK(FLAGS_mise_base_resolution >= 4 &&
+                       FLAGS_mise_upsampling_steps >= 0 &&
+                       FLAGS_mise_upsampling_steps <= 4,
+                   "--mise_base_resolution must be >= 4 and "
+                   "--mise_upsampling_steps in 0..4");
+  const Sequence sequence = OpenSequence(options);
+  Eigen::Isometry3d cam_from_world =
+      SyntheticCamFromWorld(SyntheticSequenceOptions());
+  CamFromWorldFromFlags(&cam_from_world);
+  const std::string keypoints_dir = ResolveFlagPath("keypoints_dir");
+  if (!keypoints_dir.empty()) {
+    RequireDirectory(keypoints_dir, "keypoints folder");
+  }
+  const BodyModel body = LoadBodyModelOrDefault(options.body_model_path);
+  Avatar start_avatar;
+  const std::string avatar_path = ResolveFlagPath("avatar");
+  if (!avatar_path.empty()) start_avatar = ReadAvatar(avatar_path);
+  const std::vector<bool> valid_in_file = ReadInitPosesValidity(sequence);
+
+  // Observations: cleaned points with PCA normals, moved to the world frame.
+  const std::vector<PreparedFrame> prepared = PrepareFrames(sequence);
+  const Eigen::Isometry3d world_from_cam = cam_from_world.inverse();
+  const int num_frames = static_cast<int>(sequence.frames.size());
+  std::vector<FitObservation> observations(num_frames);
+  for (int f = 0; f < num_frames; ++f) {
+    observations[f] = ObservationInWorld(prepared[f].source_file,
+                                         prepared[f].points,
+                                         prepared[f].normals,
+                                         world_from_cam);
+  }
+
+  CreateDirectories(options.output_dir);
+  LogToFile(JoinPath(options.output_dir, "pina_fit.log"));
+  LOG(INFO) << "pina_fit: " << num_frames << " frames from "
+            << options.depth_dir << ", body " << body.source << ", "
+            << NumThreads() << " threads";
+
+  // Initial poses: the file's, or the body fitted to every frame.
+  PoseSequence initial_poses = sequence.initial_poses;
+  std::vector<bool> use = valid_in_file;
+  if (initial_poses.num_frames() == 0) {
+    LOG(INFO) << "no initial poses given (--init_poses): fitting the body "
+                 "to every frame (pina_init)";
+    const std::vector<FrameObservation> frames = LoadFrameObservations(
+        sequence, cam_from_world, FLAGS_init_max_points, keypoints_dir);
+    const BodyFitter fitter(body, sequence.camera, cam_from_world, {});
+    const BodyFitResult fit = fitter.Fit(frames, nullptr, Eigen::VectorXd());
+    WriteInitPoses(JoinPath(options.output_dir, "init_poses.npz"), fit);
+    initial_poses = fit.poses;
+    use = fit.valid;
+    LOG(INFO) << "body fit: " << fit.total_seconds << " s; wrote "
+              << JoinPath(options.output_dir, "init_poses.npz");
+  }
+  std::vector<int> fitted_frames;  // Indices into sequence.frames.
+  for (int f = 0; f < num_frames; ++f) {
+    if (use[f]) {
+      fitted_frames.push_back(f);
+    } else {
+      LOG(WARNING) << "frame " << sequence.frames[f].index << " ("
+                   << sequence.frames[f].depth_path
+                   << ") is marked invalid in the initial poses: left out";
+    }
+  }
+  PINA_INPUT_CHECK(!fitted_frames.empty(), "no frame has a valid initial pose");
+  std::vector<FitObservation> fit_observations;
+  PoseSequence fit_poses;
+  fit_poses.betas = initial_poses.betas;
+  for (int f : fitted_frames) {
+    fit_observations.push_back(observations[f]);
+    fit_poses.poses.push_back(initial_poses.poses[f]);
+    fit_poses.translations.push_back(initial_poses.translations[f]);
+  }
+
+  // Stage 1.
+  if (avatar_path.empty()) {
+    Avatar layout = DefaultAvatarLayout();
+    layout.body_model = options.body_model_path;
+    layout.betas = initial_poses.betas;
+    PretrainOptions pretrain_options;
+    pretrain_options.time_limit_seconds = FLAGS_pretrain_time;
+    pretrain_options.seed = FLAGS_seed;
+    LOG(INFO) << "stage 1 (canonical pretraining on the proxy body): "
+              << FLAGS_pretrain_time << " s";
+    const PretrainResult pretrained = PretrainAvatar(
+        body, layout, pretrain_options, [](const PretrainIteration& row) {
+          if (row.iteration % 100 != 0) return;
+          LOG(INFO) << "stage 1: " << row.problem << " iteration "
+                    << row.iteration << ", loss " << row.cost << ", "
+                    << row.seconds << " s, about "
+                    << std::max(0.0, FLAGS_pretrain_time - row.seconds)
+                    << " s left";
+        });
+    LOG(INFO) << "stage 1 done: near-surface SDF RMS "
+              << 1e3 * pretrained.final_errors.near_surface_sdf_rms
+              << " mm, skinning L1 " << pretrained.final_errors.skinning_l1;
+    start_avatar = pretrained.avatar;
+  } else if (start_avatar.betas.size() != initial_poses.betas.size() ||
+             !start_avatar.betas.isApprox(initial_poses.betas, 1e-9)) {
+    LOG(WARNING) << avatar_path
+                 << ": its body shape (betas) differs from the initial "
+                    "poses'; the avatar's is used";
+  }
+
+  // Stage 2.
+  JointFitOptions fit_options;
+  fit_options.surface_points = FLAGS_surface_points;
+  fit_options.normal_points = FLAGS_normal_points;
+  fit_options.off_surface_points = FLAGS_off_surface_points;
+  fit_options.network_iterations = FLAGS_network_iterations;
+  fit_options.pose_iterations = FLAGS_pose_iterations;
+  fit_options.optimize_poses = FLAGS_optimize_poses;
+  fit_options.time_limit_seconds = FLAGS_time_limit;
+  fit_options.seed = FLAGS_seed;
+  LOG(INFO) << "stage 2 (joint fit of shape, skinning and "
+            << fit_observations.size() << " poses): " << FLAGS_time_limit
+            << " s";
+  const JointFitResult result = FitAvatarToFrames(
+      body,
+      start_avatar,
+      fit_observations,
+      fit_poses,
+      fit_options,
+      [](const JointFitIteration& row) {
+        if (row.stage == "networks" && row.iteration % 5 != 0) return;
+        LOG(INFO) << "stage 2: round " << row.round << ", " << row.stage
+                  << " iteration " << row.iteration << ", loss " << row.cost
+                  << ", " << row.seconds << " s, about "
+                  << std::max(0.0, FLAGS_time_limit - row.seconds) << " s left";
+      });
+  double before = 0, after = 0;
+  for (size_t k = 0; k < fitted_frames.size(); ++k) {
+    before += result.initial_errors[k].mean_abs_sdf / fitted_frames.size();
+    after += result.final_errors[k].mean_abs_sdf / fitted_frames.size();
+  }
+  LOG(INFO) << "stage 2 done: " << result.rounds << " rounds, "
+            << result.seconds << " s; mean |SDF| at the observed points "
+            << 1e3 * before << " mm -> " << 1e3 * after << " mm";
+
+  // Outputs; the avatar last (its presence means the folder is complete).
+  MiseOptions mise;
+  mise.base_resolution = FLAGS_mise_base_resolution;
+  mise.num_upsampling_steps = FLAGS_mise_upsampling_steps;
+  WriteMesh(JoinPath(options.output_dir, "canonical.ply"),
+            CanonicalAvatarMesh(result.avatar,
+                                result.avatar.canonical_pose,
+                                CanonicalAvatarBox(result.avatar, body),
+                                mise));
+  if (FLAGS_mesh_every > 0) {
+    const std::string mesh_dir = JoinPath(options.output_dir, "meshes");
+    CreateDirectories(mesh_dir);
+    for (size_t k = 0; k < fitted_frames.size();
+         k += static_cast<size_t>(FLAGS_mesh_every)) {
+      const int index = sequence.frames[fitted_frames[k]].index;
+      WriteMesh(JoinPath(mesh_dir, FrameFileName(index, ".ply")),
+                PosedAvatarMesh(result.avatar,
+                                body,
+                                result.poses.poses[k],
+                                result.poses.translations[k],
+                                mise));
+      LOG(INFO) << "mesh " << k + 1 << "/" << fitted_frames.size();
+    }
+  }
+  WriteFileAtomically(
+      JoinPath(options.output_dir, "losses.csv"), [&](const std::string& temp) {
+        std::ofstream csv(temp);
+        csv << "stage,round,iteration,seconds,loss\n";
+        for (const JointFitIteration& row : result.iterations) {
+          csv << row.stage << ',' << row.round << ',' << row.iteration << ','
+              << row.seconds << ',' << row.cost << '\n';
+        }
+        PINA_INPUT_CHECK(csv.good(), temp, ": cannot write");
+      });
+  WriteFileAtomically(
+      JoinPath(options.output_dir, "frame_errors.csv"),
+      [&](const std::string& temp) {
+        std::ofstream csv(temp);
+        csv << "frame,depth_file,mean_abs_sdf_before_mm,mean_abs_sdf_after_mm,"
+               "without_root_after\n";
+        for (size_t k = 0; k < fitted_frames.size(); ++k) {
+          const SequenceFrame& frame = sequence.frames[fitted_frames[k]];
+          csv << frame.index << ',' << frame.depth_path << ','
+              << 1e3 * result.initial_errors[k].mean_abs_sdf << ','
+              << 1e3 * result.final_errors[k].mean_abs_sdf << ','
+              << result.final_errors[k].without_root_fraction << '\n';
+        }
+        PINA_INPUT_CHECK(csv.good(), temp, ": cannot write");
+      });
+  // Every frame of the sequence; left-out frames keep their initial pose and
+  // are marked invalid.
+  PoseSequence all_poses = initial_poses;
+  all_poses.betas = result.poses.betas;
+  std::vector<double> errors(num_frames,
+                             std::numeric_limits<double>::quiet_NaN());
+  for (size_t k = 0; k < fitted_frames.size(); ++k) {
+    all_poses.poses[fitted_frames[k]] = result.poses.poses[k];
+    all_poses.translations[fitted_frames[k]] = result.poses.translations[k];
+    errors[fitted_frames[k]] = result.final_errors[k].mean_abs_sdf;
+  }
+  WritePosesWithValidity(JoinPath(options.output_dir, "poses.npz"),
+                         all_poses,
+                         use,
+                         "mean_abs_sdf",
+                         errors);
+  WriteAvatar(JoinPath(options.output_dir, "fitted.avatar"), result.avatar);
+  LOG(INFO) << "wrote " << JoinPath(options.output_dir, "fitted.avatar")
+            << ", poses.npz, canonical.ply and meshes/";
+  return 0;
+}
+
+}  // namespace
+}  // namespace pina
+
+int main(int argc, char** argv) {
+  // Keep freed network workspaces in the heap (see pina_pretrain).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  return pina::RunTool(
+      argc,
+      argv,
+      "pina_fit --flagfile=seq.flags --output_dir=OUT [--avatar=A.avatar]\n"
+      "Learns the avatar of the sequence (PINA stages 1 and 2).",
+      pina::Run);
+}
