@@ -27,6 +27,7 @@
 #include "pina_ceres/deform/canonical_skeleton.h"
 #include "pina_ceres/fit/avatar.h"
 #include "pina_ceres/fit/avatar_mesh.h"
+#include "pina_ceres/geometry/mesh_preview.h"
 #include "pina_ceres/geometry/mise.h"
 #include "pina_ceres/geometry/triangle_mesh.h"
 #include "pina_ceres/util/error.h"
@@ -161,6 +162,9 @@ int Run() {
     fixed_canonical =
         CanonicalAvatarMesh(avatar, avatar.canonical_pose, box, mise);
   }
+  // Up to five evenly spaced frames go into preview.png.
+  const int preview_step = std::max(1, (num_frames + 4) / 5);
+  std::vector<TriangleMesh> preview_meshes;
   const auto start = std::chrono::steady_clock::now();
   for (int frame = 0; frame < num_frames; ++frame) {
     const PoseVector& pose = motion.poses[frame];
@@ -176,6 +180,7 @@ int Run() {
     const TriangleMesh posed = SkinCanonicalMesh(
         avatar, skeleton, canonical, pose, motion.translations[frame]);
     WriteMesh(JoinPath(mesh_dir, FrameFileName(frame)), posed);
+    if (frame % preview_step == 0) preview_meshes.push_back(posed);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
             .count();
@@ -184,7 +189,11 @@ int Run() {
               << " s, about "
               << seconds / (frame + 1) * (num_frames - frame - 1) << " s left";
   }
-  LOG(INFO) << "wrote " << num_frames << " meshes to " << mesh_dir;
+  WriteMeshPreview(JoinPath(output_dir, "preview.png"),
+                   preview_meshes,
+                   MeshPreviewOptions());
+  LOG(INFO) << "wrote " << num_frames << " meshes to " << mesh_dir
+            << " and preview.png";
   return 0;
 }
 

@@ -13,7 +13,7 @@
 
 #include "pina_ceres/body/body_model.h"
 #include "pina_ceres/body/default_body.h"
-#include "pina_ceres/geometry/depth_renderer.h"
+#include "pina_ceres/geometry/mesh_preview.h"
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
@@ -139,182 +139,6 @@ Eigen::VectorXd ParseBetas(const std::string& text) {
                                      static_cast<int>(values.size()));
 }
 
-// Area-weighted vertex normals (for smooth shading: the faceted
-// marching-tetrahedra triangles would otherwise show).
-std::vector<Eigen::Vector3d> VertexNormals(const TriangleMesh& mesh) {
-  std::vector<Eigen::Vector3d> normals(mesh.num_vertices(),
-                                       Eigen::Vector3d::Zero());
-  for (const Eigen::Vector3i& face : mesh.faces) {
-    const Eigen::Vector3d area_normal =
-        (mesh.vertices[face[1]] - mesh.vertices[face[0]])
-            .cross(mesh.vertices[face[2]] - mesh.vertices[face[0]]);
-    for (int c = 0; c < 3; ++c) normals[face[c]] += area_normal;
-  }
-  for (Eigen::Vector3d& normal : normals) normal.normalize();
-  return normals;
-}
-
-// Barycentric coordinates of p projected onto triangle (a, b, c), clamped into
-// it.
-Eigen::Vector3d Barycentric(const Eigen::Vector3d& p,
-                            const Eigen::Vector3d& a,
-                            const Eigen::Vector3d& b,
-                            const Eigen::Vector3d& c) {
-  const Eigen::Vector3d e0 = b - a, e1 = c - a, d = p - a;
-  const double d00 = e0.dot(e0), d01 = e0.dot(e1), d11 = e1.dot(e1);
-  const double d20 = d.dot(e0), d21 = d.dot(e1);
-  const double denominator = d00 * d11 - d01 * d01;
-  if (denominator <= 0.0) return Eigen::Vector3d::Constant(1.0 / 3.0);
-  const double v = std::max(0.0, (d11 * d20 - d01 * d21) / denominator);
-  const double w = std::max(0.0, (d00 * d21 - d01 * d20) / denominator);
-  const double u = std::max(0.0, 1.0 - v - w);
-  return Eigen::Vector3d(u, v, w) / (u + v + w);
-}
-
-// The preview camera is slightly above the body, so that depth reads in every
-// pose.
-constexpr double kViewPitch = -0.12;
-// Fraction of the panel the body's bounding box fills along its limiting axis.
-constexpr double kFill = 0.92;
-// Each panel is rendered at this many samples per pixel and axis, then
-// box-filtered (anti-aliased silhouettes).
-constexpr int kSupersample = 3;
-// Far enough for little perspective.
-constexpr double kCameraDistance = 6.0;
-
-Eigen::Matrix3d WorldFromView(double yaw_degrees) {
-  return Ry((yaw_degrees + FLAGS_view_yaw_degrees) * M_PI / 180.0) *
-         Rx(kViewPitch);
-}
-
-// The mesh's bounding box in the view frame (x right, y up, z towards the
-// camera).
-void ViewBox(const TriangleMesh& mesh,
-             const Eigen::Matrix3d& world_from_view,
-             Eigen::Vector3d* min_corner,
-             Eigen::Vector3d* max_corner) {
-  *min_corner = Eigen::Vector3d::Constant(1e300);
-  *max_corner = -*min_corner;
-  for (const Eigen::Vector3d& v : mesh.vertices) {
-    const Eigen::Vector3d in_view = world_from_view.transpose() * v;
-    *min_corner = min_corner->cwiseMin(in_view);
-    *max_corner = max_corner->cwiseMax(in_view);
-  }
-}
-
-// Panel width that lets `mesh` fill a panel of height `panel_height` (at least
-// a third of the height, so narrow poses keep some room).
-int FittingPanelWidth(const TriangleMesh& mesh,
-                      double yaw_degrees,
-                      int panel_height) {
-  Eigen::Vector3d min_corner, max_corner;
-  ViewBox(mesh, WorldFromView(yaw_degrees), &min_corner, &max_corner);
-  const Eigen::Vector3d extent = max_corner - min_corner;
-  const double width = panel_height * extent.x() / extent.y() +
-                       2.0 * (1.0 - kFill) * panel_height;
-  return std::max(panel_height / 3, static_cast<int>(std::ceil(width)));
-}
-
-// Renders `mesh`, scaled to fill the panel, into image columns [left, left +
-// panel_width).
-void RenderPanel(const TriangleMesh& mesh,
-                 double yaw_degrees,
-                 int left,
-                 int panel_width,
-                 int panel_height,
-                 Image<uint8_t>* image) {
-  const Eigen::Matrix3d world_from_view = WorldFromView(yaw_degrees);
-  Eigen::Vector3d min_corner, max_corner;
-  ViewBox(mesh, world_from_view, &min_corner, &max_corner);
-  const Eigen::Vector3d center =
-      world_from_view * (0.5 * (min_corner + max_corner));
-  // Fit the box's front face (nearest the camera, hence largest on screen).
-  const double fit_distance =
-      kCameraDistance - 0.5 * (max_corner.z() - min_corner.z());
-  const double extent_x = max_corner.x() - min_corner.x();
-  const double extent_y = max_corner.y() - min_corner.y();
-  const int width = kSupersample * panel_width,
-            height = kSupersample * panel_height;
-  CameraIntrinsics camera;
-  camera.width = width;
-  camera.height = height;
-  camera.fx = camera.fy = std::min(kFill * width * fit_distance / extent_x,
-                                   kFill * height * fit_distance / extent_y);
-  camera.cx = 0.5 * (width - 1);
-  camera.cy = 0.5 * (height - 1);
-  // Camera frame x right, y down, z forward: view (x, y, z) -> camera (x, -y,
-  // -z), from an eye kCameraDistance in front of the centre.
-  Eigen::Isometry3d cam_from_world = Eigen::Isometry3d::Identity();
-  cam_from_world.linear() =
-      Eigen::Vector3d(1, -1, -1).asDiagonal() * world_from_view.transpose();
-  const Eigen::Vector3d eye =
-      center + world_from_view * Eigen::Vector3d(0, 0, kCameraDistance);
-  cam_from_world.translation() = -(cam_from_world.linear() * eye);
-  const Eigen::Isometry3d world_from_cam = cam_from_world.inverse();
-  const DepthRender render = RenderDepth(mesh, camera, cam_from_world);
-  const std::vector<Eigen::Vector3d> normals = VertexNormals(mesh);
-
-  // Lights in the view frame: a warm key light from the upper left, a cool fill
-  // from the right, a sky term from above and a rim light from behind that
-  // separates the silhouette from the white background.
-  const Eigen::Vector3d key =
-      world_from_view * Eigen::Vector3d(-0.6, 0.6, 0.55).normalized();
-  const Eigen::Vector3d fill =
-      world_from_view * Eigen::Vector3d(0.85, 0.05, 0.5).normalized();
-  const Eigen::Vector3d rim =
-      world_from_view * Eigen::Vector3d(0.4, 0.3, -1.0).normalized();
-  const Eigen::Vector3d key_color(1.0, 0.94, 0.85), fill_color(0.6, 0.68, 0.85);
-  const Eigen::Vector3d albedo(0.8, 0.66, 0.56);  // Clay.
-  auto shade = [&](int x, int y) -> Eigen::Vector3d {
-    const int face = render.face_at(x, y);
-    if (face < 0) return Eigen::Vector3d::Ones();  // White background (linear).
-    const Eigen::Vector3i& corners = mesh.faces[face];
-    const Eigen::Vector3d point =
-        world_from_cam * camera.BackProject(x, y, render.depth_at(x, y));
-    const Eigen::Vector3d weights = Barycentric(point,
-                                                mesh.vertices[corners[0]],
-                                                mesh.vertices[corners[1]],
-                                                mesh.vertices[corners[2]]);
-    Eigen::Vector3d normal = Eigen::Vector3d::Zero();
-    for (int c = 0; c < 3; ++c) normal += weights[c] * normals[corners[c]];
-    normal.normalize();
-    const Eigen::Vector3d to_eye = (eye - point).normalized();
-    if (normal.dot(to_eye) < 0.0) normal = mesh.FaceNormal(face);
-    const double sky = 0.5 + 0.5 * normal.y();
-    const Eigen::Vector3d diffuse =
-        0.03 * Eigen::Vector3d::Ones() +
-        0.16 * sky * Eigen::Vector3d(0.85, 0.9, 1.0) +
-        1.0 * std::max(0.0, normal.dot(key)) * key_color +
-        0.28 * std::max(0.0, normal.dot(fill)) * fill_color;
-    const Eigen::Vector3d half = (key + to_eye).normalized();
-    const double specular =
-        0.1 * std::pow(std::max(0.0, normal.dot(half)), 30.0);
-    const double rim_light =
-        0.3 * std::pow(1.0 - std::max(0.0, normal.dot(to_eye)), 3.0) *
-        std::max(0.0, 0.3 + normal.dot(rim));
-    return albedo.cwiseProduct(diffuse) +
-           Eigen::Vector3d::Constant(specular + rim_light);
-  };
-  for (int y = 0; y < panel_height; ++y) {
-    for (int x = 0; x < panel_width; ++x) {
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      for (int sy = 0; sy < kSupersample; ++sy) {
-        for (int sx = 0; sx < kSupersample; ++sx) {
-          sum += shade(kSupersample * x + sx, kSupersample * y + sy);
-        }
-      }
-      const Eigen::Vector3d linear = sum / (kSupersample * kSupersample);
-      for (int c = 0; c < 3; ++c) {
-        // Linear to display (gamma 2.2).
-        const double display =
-            std::pow(std::clamp(linear[c], 0.0, 1.0), 1.0 / 2.2);
-        image->at(left + x, y, c) =
-            static_cast<uint8_t>(std::lround(255.0 * display));
-      }
-    }
-  }
-}
-
 int Main() {
   PINA_INPUT_CHECK(!FLAGS_output_dir.empty(), "--output_dir is required");
   PINA_INPUT_CHECK(
@@ -340,36 +164,24 @@ int Main() {
                        std::to_string(betas.size()));
   const BodyPoser poser(model, betas);
   const auto poses = PreviewPoses();
+  MeshPreviewOptions preview_options;
+  preview_options.panel_width = FLAGS_panel_width;
+  preview_options.panel_height = FLAGS_panel_height;
   std::vector<TriangleMesh> meshes;
-  std::vector<int> panel_widths;
-  int total_width = 0;
   for (const PreviewPose& pose : poses) {
     meshes.push_back(poser.PosedMesh(pose.pose, Eigen::Vector3d::Zero()));
     const std::string path =
         JoinPath(FLAGS_output_dir, "default_body_" + pose.name + ".ply");
     WriteMesh(path, meshes.back());
     LOG(INFO) << "wrote " << path;
-    panel_widths.push_back(FLAGS_panel_width > 0
-                               ? FLAGS_panel_width
-                               : FittingPanelWidth(meshes.back(),
-                                                   pose.view_yaw_degrees,
-                                                   FLAGS_panel_height));
-    total_width += panel_widths.back();
+    preview_options.view_yaw_degrees.push_back(pose.view_yaw_degrees +
+                                               FLAGS_view_yaw_degrees);
   }
-  Image<uint8_t> preview(total_width, FLAGS_panel_height, 3);
-  for (size_t i = 0, left = 0; i < meshes.size();
-       left += panel_widths[i], ++i) {
-    RenderPanel(meshes[i],
-                poses[i].view_yaw_degrees,
-                static_cast<int>(left),
-                panel_widths[i],
-                FLAGS_panel_height,
-                &preview);
-  }
+  const Image<uint8_t> preview = RenderMeshPreview(meshes, preview_options);
   const std::string preview_path = JoinPath(FLAGS_output_dir, "preview.png");
   WritePng(preview_path, preview);
-  LOG(INFO) << "wrote " << preview_path << " (" << total_width << " x "
-            << FLAGS_panel_height
+  LOG(INFO) << "wrote " << preview_path << " (" << preview.width << " x "
+            << preview.height
             << "; panels: rest, Da-pose, walk, arms raised, squat)";
   return 0;
 }

@@ -13,7 +13,8 @@
 // frame, layout of ReadPoseSequence, plus valid and mean_abs_sdf (metres)),
 // OUT/canonical.ply (the avatar in canonical space), OUT/meshes/NNNNNN.ply (the
 // avatar posed at every --mesh_every-th fitted frame, world coordinates),
-// OUT/losses.csv (stage, round, iteration, seconds, loss), OUT/frame_errors.csv
+// OUT/losses.csv (stage, round, iteration, seconds, loss), OUT/preview.png (the
+// canonical avatar and four posed frames), OUT/frame_errors.csv
 // (mean |SDF| of each frame's observed points before and after, millimetres)
 // and OUT/pina_fit.log. Every input is read and checked before anything is
 // written.
@@ -21,6 +22,7 @@
 #include <glog/logging.h>
 #include <malloc.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <limits>
@@ -35,6 +37,7 @@
 #include "pina_ceres/fit/avatar_mesh.h"
 #include "pina_ceres/fit/joint_fit.h"
 #include "pina_ceres/fit/pretrain.h"
+#include "pina_ceres/geometry/mesh_preview.h"
 #include "pina_ceres/geometry/triangle_mesh.h"
 #include "pina_ceres/init/sequence_init.h"
 #include "pina_ceres/synth/synthetic_sequence.h"
@@ -248,26 +251,35 @@ int Run() {
   MiseOptions mise;
   mise.base_resolution = FLAGS_mise_base_resolution;
   mise.num_upsampling_steps = FLAGS_mise_upsampling_steps;
-  WriteMesh(JoinPath(options.output_dir, "canonical.ply"),
-            CanonicalAvatarMesh(result.avatar,
-                                result.avatar.canonical_pose,
-                                CanonicalAvatarBox(result.avatar, body),
-                                mise));
-  if (FLAGS_mesh_every > 0) {
-    const std::string mesh_dir = JoinPath(options.output_dir, "meshes");
-    CreateDirectories(mesh_dir);
-    for (size_t k = 0; k < fitted_frames.size();
-         k += static_cast<size_t>(FLAGS_mesh_every)) {
+  // preview.png: the canonical avatar and up to four posed frames.
+  std::vector<TriangleMesh> preview = {
+      CanonicalAvatarMesh(result.avatar,
+                          result.avatar.canonical_pose,
+                          CanonicalAvatarBox(result.avatar, body),
+                          mise)};
+  WriteMesh(JoinPath(options.output_dir, "canonical.ply"), preview[0]);
+  const int num_fitted = static_cast<int>(fitted_frames.size());
+  const int preview_step = std::max(1, (num_fitted + 3) / 4);
+  const std::string mesh_dir = JoinPath(options.output_dir, "meshes");
+  if (FLAGS_mesh_every > 0) CreateDirectories(mesh_dir);
+  for (int k = 0; k < num_fitted; ++k) {
+    const bool write = FLAGS_mesh_every > 0 && k % FLAGS_mesh_every == 0;
+    if (!write && k % preview_step != 0) continue;
+    const TriangleMesh posed = PosedAvatarMesh(result.avatar,
+                                               body,
+                                               result.poses.poses[k],
+                                               result.poses.translations[k],
+                                               mise);
+    if (write) {
       const int index = sequence.frames[fitted_frames[k]].index;
-      WriteMesh(JoinPath(mesh_dir, FrameFileName(index, ".ply")),
-                PosedAvatarMesh(result.avatar,
-                                body,
-                                result.poses.poses[k],
-                                result.poses.translations[k],
-                                mise));
-      LOG(INFO) << "mesh " << k + 1 << "/" << fitted_frames.size();
+      WriteMesh(JoinPath(mesh_dir, FrameFileName(index, ".ply")), posed);
+      LOG(INFO) << "mesh " << k + 1 << "/" << num_fitted;
     }
+    if (k % preview_step == 0) preview.push_back(posed);
   }
+  WriteMeshPreview(JoinPath(options.output_dir, "preview.png"),
+                   preview,
+                   MeshPreviewOptions());
   WriteFileAtomically(
       JoinPath(options.output_dir, "losses.csv"), [&](const std::string& temp) {
         std::ofstream csv(temp);
