@@ -92,9 +92,14 @@ struct JointFitOptions {
   // L1 above.
   double sdf_loss_scale = 0.003;
   double normal_loss_scale = 0.1;
-  // Pose terms (costs 1/2 |w d|^2 per frame; per radian / per metre).
+  // Pose terms (costs 1/2 |w d|^2 per frame; per radian / per metre). The
+  // prior on the translation fixes a gauge freedom: under loose clothing the
+  // surface does not pin the body inside it, so the canonical shape and the
+  // root translation can shift together at almost no cost. Measured
+  // (bench/fit_scenarios.sh, skirt, 240 s) without it: the root drifted from
+  // 14.5 mm to 63 mm from the truth while the surface fitted better.
   double initial_pose_rotation_weight = 0.02;
-  double initial_pose_translation_weight = 0.0;
+  double initial_pose_translation_weight = 1.0;
   double temporal_rotation_weight = 0.02;
   double temporal_translation_weight = 0.1;
   // Schedule.
