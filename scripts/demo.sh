@@ -11,6 +11,10 @@ out=${OUT:-out/demo}
 # Pose initialisation: the body fitted to every frame (the sample's initial poses are noisy).
 "$build_dir"/tools/pina_init --flagfile=data_samples/walk/seq.flags --output_dir="$out/init" \
   --use_init_poses=false
-# Stage 1 of PINA on the sample's body (the shipped default body); pina_fit comes next.
-"$build_dir"/tools/pina_pretrain --flagfile=data_samples/walk/seq.flags --output_dir="$out/pretrained"
+# PINA: stage 1 (canonical pretraining) and stage 2 (shape, skinning and every pose jointly).
+"$build_dir"/tools/pina_fit --flagfile=data_samples/walk/seq.flags --output_dir="$out/fit" \
+  --init_poses="$out/init/init_poses.npz" --pretrain_time=60 --time_limit=180
+# The learned avatar in a motion it has not seen.
+"$build_dir"/tools/pina_animate --avatar="$out/fit/fitted.avatar" --motion=squat \
+  --num_frames=10 --output_dir="$out/animate"
 echo "demo: outputs in $out"
