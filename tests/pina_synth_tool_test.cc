@@ -214,23 +214,28 @@ void ExpectOneLineErrorAndNoSequence(const std::string& root,
       << result.err;
   EXPECT_EQ(result.err.rfind("error: ", 0), 0u) << result.err;
   EXPECT_NE(result.err.find(expected), std::string::npos) << result.err;
+  // Checked before the output folder is made: nothing at all is written.
   const std::string out = JoinPath(root, "out");
-  EXPECT_FALSE(fs::exists(JoinPath(out, "seq.flags"))) << bad_flag;
-  EXPECT_FALSE(fs::exists(JoinPath(out, "depth"))) << bad_flag;
+  EXPECT_FALSE(fs::exists(out)) << bad_flag;
   fs::remove_all(out);
 }
 
-// The size errors name the flag; the name errors name the bad value and the
-// valid ones (the messages come from the library's preset lookups, which do
-// not know the flag).
+// Every error names its flag.
 TEST(SynthTool, BadFlagsFailWithOneLine) {
   const std::string root = MakeTestDir();
   ExpectOneLineErrorAndNoSequence(
       root,
       "--subject=robot",
-      "unknown subject 'robot'; expected one of: naked tight skirt");
+      "--subject: unknown subject 'robot'; expected one of: naked tight skirt");
   ExpectOneLineErrorAndNoSequence(
-      root, "--motion=fly", "unknown motion 'fly'; expected one of: walk");
+      root,
+      "--motion=fly",
+      "--motion: unknown motion 'fly'; expected one of: walk");
+  ExpectOneLineErrorAndNoSequence(
+      root,
+      "--test_motion=fly",
+      "--test_motion: unknown motion 'fly'; expected one of: walk");
+  ExpectOneLineErrorAndNoSequence(root, "--noise=loud", "--noise: unknown");
   ExpectOneLineErrorAndNoSequence(
       root,
       "--image_width=0",

@@ -100,6 +100,17 @@ Eigen::VectorXd ParseBetas(const std::string& text) {
                                      static_cast<int>(values.size()));
 }
 
+// Runs `lookup`, naming `flag` in the InputError it may throw (the library's
+// preset and motion lookups do not know which flag the name came from).
+template <typename Lookup>
+auto WithFlag(const char* flag, const Lookup& lookup) {
+  try {
+    return lookup();
+  } catch (const InputError& error) {
+    throw InputError(StrCat("--", flag, ": ", error.what()));
+  }
+}
+
 int Run() {
   PINA_INPUT_CHECK(!FLAGS_output_dir.empty(), "--output_dir is required");
   PINA_INPUT_CHECK(FLAGS_num_frames > 0, "--num_frames must be positive");
@@ -121,6 +132,14 @@ int Run() {
     options.poses = ReadPoseSequence(ResolveFlagPath("poses"));
     options.motion = FLAGS_poses;
   }
+  // Motion names are checked here, before the output folder is made.
+  if (FLAGS_poses.empty()) {
+    WithFlag("motion", [] { return MakeProceduralMotion(FLAGS_motion, 1); });
+  }
+  if (!FLAGS_test_motion.empty()) {
+    WithFlag("test_motion",
+             [] { return MakeProceduralMotion(FLAGS_test_motion, 1); });
+  }
   options.test_motion = FLAGS_test_motion;
   options.num_test_frames = FLAGS_num_test_frames;
   options.turn_degrees = FLAGS_turn_degrees;
@@ -132,7 +151,8 @@ int Run() {
                    body.num_betas(),
                    " shape coefficients");
   options.subject_name = FLAGS_subject;
-  options.subject = ClothedSubjectPreset(FLAGS_subject);
+  options.subject =
+      WithFlag("subject", [] { return ClothedSubjectPreset(FLAGS_subject); });
   options.subject.looseness = FLAGS_looseness;
   options.subject.voxel_size = FLAGS_subject_voxel_size;
   options.subject.seed = FLAGS_seed;
@@ -148,7 +168,8 @@ int Run() {
                                     0.5 * (FLAGS_image_height - 1)};
   options.camera_distance = FLAGS_camera_distance;
   options.noise_name = FLAGS_noise;
-  options.noise = SensorNoisePreset(FLAGS_noise);
+  options.noise =
+      WithFlag("noise", [] { return SensorNoisePreset(FLAGS_noise); });
   if (FLAGS_depth_noise >= 0) options.noise.sigma_at_1m = FLAGS_depth_noise;
   PINA_INPUT_CHECK(FLAGS_depth_scale > 0, "--depth_scale must be positive");
   options.noise.depth_scale = FLAGS_depth_scale;
