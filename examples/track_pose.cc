@@ -32,6 +32,7 @@
 #include "pina_ceres/data/sequence.h"
 #include "pina_ceres/data/sequence_flags.h"
 #include "pina_ceres/fit/avatar.h"
+#include "pina_ceres/fit/avatar_mesh.h"
 #include "pina_ceres/fit/pretrain.h"
 #include "pina_ceres/synth/synthetic_sequence.h"
 #include "pina_ceres/util/error.h"
@@ -167,12 +168,7 @@ int Run() {
   model.shape = &shape;
   model.skinning = &skinning;
   model.skeleton = &skeleton;
-  Eigen::Vector3d box_min, box_max;
-  CanonicalBodyMesh(body, avatar.betas, avatar.canonical_pose)
-      .BoundingBox(&box_min, &box_max);
-  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(0.1);
-  model.search.canonical_box =
-      Eigen::AlignedBox3d(box_min - margin, box_max + margin);
+  model.search.canonical_box = CanonicalAvatarBox(avatar, body, 0.1);
   if (FLAGS_search_grid) {
     // The networks are constant here, so the grid is sampled once.
     model.search_grid =

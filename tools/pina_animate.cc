@@ -17,7 +17,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -94,12 +93,6 @@ PoseSequence LoadMotion(const std::string& motion, int num_frames) {
       motion,
       num_frames > 0 ? num_frames : kDefaultProceduralFrames,
       FLAGS_turn_degrees);
-}
-
-std::string FrameFileName(int frame) {
-  char name[32];
-  snprintf(name, sizeof(name), "%06d.ply", frame);
-  return name;
 }
 
 int Run() {
@@ -179,7 +172,7 @@ int Run() {
                      frame);
     const TriangleMesh posed = SkinCanonicalMesh(
         avatar, skeleton, canonical, pose, motion.translations[frame]);
-    WriteMesh(JoinPath(mesh_dir, FrameFileName(frame)), posed);
+    WriteMesh(JoinPath(mesh_dir, FrameFileName(frame, ".ply")), posed);
     if (frame % preview_step == 0) preview_meshes.push_back(posed);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start)

@@ -23,7 +23,6 @@
 #include <malloc.h>
 
 #include <algorithm>
-#include <cstdio>
 #include <fstream>
 #include <limits>
 #include <string>
@@ -33,6 +32,7 @@
 #include "pina_ceres/data/prepared_frame.h"
 #include "pina_ceres/data/sequence.h"
 #include "pina_ceres/data/sequence_flags.h"
+#include "pina_ceres/deform/canonical_skeleton.h"
 #include "pina_ceres/fit/avatar.h"
 #include "pina_ceres/fit/avatar_mesh.h"
 #include "pina_ceres/fit/joint_fit.h"
@@ -91,12 +91,6 @@ DEFINE_uint64(seed, 1, "Random seed.");
 
 namespace pina {
 namespace {
-
-std::string FrameFileName(int frame_index, const char* extension) {
-  char name[32];
-  std::snprintf(name, sizeof(name), "%06d%s", frame_index, extension);
-  return name;
-}
 
 int Run() {
   const SequenceOptions options = SequenceOptionsFromFlags();
@@ -251,12 +245,13 @@ int Run() {
   MiseOptions mise;
   mise.base_resolution = FLAGS_mise_base_resolution;
   mise.num_upsampling_steps = FLAGS_mise_upsampling_steps;
-  // preview.png: the canonical avatar and up to four posed frames.
-  std::vector<TriangleMesh> preview = {
-      CanonicalAvatarMesh(result.avatar,
-                          result.avatar.canonical_pose,
-                          CanonicalAvatarBox(result.avatar, body),
-                          mise)};
+  // preview.png: the canonical avatar and up to four posed frames. The
+  // skeleton and the box are the same for every frame.
+  const CanonicalSkeleton skeleton(BodyPoser(body, result.avatar.betas),
+                                   result.avatar.canonical_pose);
+  const Eigen::AlignedBox3d box = CanonicalAvatarBox(result.avatar, body);
+  std::vector<TriangleMesh> preview = {CanonicalAvatarMesh(
+      result.avatar, result.avatar.canonical_pose, box, mise)};
   WriteMesh(JoinPath(options.output_dir, "canonical.ply"), preview[0]);
   const int num_fitted = static_cast<int>(fitted_frames.size());
   const int preview_step = std::max(1, (num_fitted + 3) / 4);
@@ -265,11 +260,13 @@ int Run() {
   for (int k = 0; k < num_fitted; ++k) {
     const bool write = FLAGS_mesh_every > 0 && k % FLAGS_mesh_every == 0;
     if (!write && k % preview_step != 0) continue;
-    const TriangleMesh posed = PosedAvatarMesh(result.avatar,
-                                               body,
-                                               result.poses.poses[k],
-                                               result.poses.translations[k],
-                                               mise);
+    const PoseVector& pose = result.poses.poses[k];
+    const TriangleMesh posed =
+        SkinCanonicalMesh(result.avatar,
+                          skeleton,
+                          CanonicalAvatarMesh(result.avatar, pose, box, mise),
+                          pose,
+                          result.poses.translations[k]);
     if (write) {
       const int index = sequence.frames[fitted_frames[k]].index;
       WriteMesh(JoinPath(mesh_dir, FrameFileName(index, ".ply")), posed);

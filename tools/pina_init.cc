@@ -71,12 +71,6 @@ Eigen::Isometry3d CamFromWorld() {
   return cam_from_world;
 }
 
-std::string MeshName(int frame_index) {
-  char name[32];
-  std::snprintf(name, sizeof(name), "%06d.ply", frame_index);
-  return name;
-}
-
 int Run() {
   const SequenceOptions options = SequenceOptionsFromFlags();
   PINA_INPUT_CHECK(!options.output_dir.empty(),
@@ -134,7 +128,7 @@ int Run() {
   const BodyPoser poser(body, result.poses.betas);
   for (int f = 0; f < num_frames; ++f) {
     WriteMesh(
-        JoinPath(mesh_dir, MeshName(sequence.frames[f].index)),
+        JoinPath(mesh_dir, FrameFileName(sequence.frames[f].index, ".ply")),
         poser.PosedMesh(result.poses.poses[f], result.poses.translations[f]));
   }
   const std::string poses_path = JoinPath(options.output_dir, "init_poses.npz");

@@ -24,38 +24,52 @@
 #include "pina_ceres/util/file.h"
 #include "pina_ceres/util/tool_main.h"
 
+// "96,96,96,96": a --*_widths flag's text.
+static std::string JoinWidths(const std::vector<int>& widths) {
+  std::string text;
+  for (int width : widths) {
+    text += (text.empty() ? "" : ",") + std::to_string(width);
+  }
+  return text;
+}
+
 DEFINE_string(output_dir,
               "",
               "Folder for pretrained.avatar, meshes, losses.csv and the log.");
 DEFINE_string(betas,
               "",
               "Comma-separated shape coefficients (empty = mean shape).");
-// Network and sample defaults by measurement (BENCHMARKS.md "Stage-1
+// Network sizes: DefaultAvatarLayout() (fit/pretrain.h). Network and sample
+// defaults by measurement (BENCHMARKS.md "Stage-1
 // pretraining", bench/pretrain_bench.cc; 2-core Xeon, 60 s): the shape network
 // 96 x 4 reached 1.3 mm near-surface SDF RMS where 128 x 4 reached 1.8 mm and
 // 64 x 4 1.8 mm in the same time (256 x 4 gets too few iterations), and 4000 +
 // 1000 SDF samples beat 8000 + 2000 (1.45 vs 1.85 mm: twice the iterations)
 // and 2000 + 500 (1.6 mm, overfitting). The skinning network 64 x 3 reached a
 // skinning L1 of 0.014, 128 x 4 0.022.
-DEFINE_string(shape_widths,
-              "96,96,96,96",
-              "Hidden widths of the shape network.");
+DEFINE_string(
+    shape_widths,
+    JoinWidths(pina::DefaultAvatarLayout().shape_options.hidden_widths).c_str(),
+    "Hidden widths of the shape network.");
 DEFINE_int32(shape_skip_layer,
-             2,
+             pina::DefaultAvatarLayout().shape_options.skip_layers.empty()
+                 ? 0
+                 : pina::DefaultAvatarLayout().shape_options.skip_layers[0],
              "Layer that gets the input again (0 = none).");
 DEFINE_int32(num_frequencies,
-             6,
+             pina::DefaultAvatarLayout().shape_options.num_frequencies,
              "Positional-encoding frequencies of the shape network.");
 DEFINE_bool(pose_conditioning,
             true,
             "Condition the shape network on the 69 body-pose values (PINA). "
-            "Stage 1 sees only the canonical pose, so a pose-conditioned "
-            "network's shape at other poses is arbitrary until stage 2 trains "
-            "it on frames; turn it off for an avatar that is only used to "
-            "track poses (examples/track_pose).");
-DEFINE_string(skinning_widths,
-              "64,64,64",
-              "Hidden widths of the skinning network.");
+            "Stage 1 trains no pose dependence (the weights of the pose input "
+            "stay zero), stage 2 learns it from the frames; off: a network "
+            "without pose input.");
+DEFINE_string(
+    skinning_widths,
+    JoinWidths(pina::DefaultAvatarLayout().skinning_options.hidden_widths)
+        .c_str(),
+    "Hidden widths of the skinning network.");
 DEFINE_double(time_limit,
               60.0,
               "Seconds of pretraining (sampling and both solves; the final "

@@ -16,12 +16,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string FrameFileName(int frame) {
-  char name[32];
-  std::snprintf(name, sizeof(name), "%06d.ply", frame);
-  return name;
-}
-
 // The GT meshes NNNNNN.ply of `dir`, each checked to have a row in `poses`
 // (read from `poses_path`).
 std::vector<GroundTruthFrame> ReadGroundTruthFrames(
@@ -182,7 +176,7 @@ std::string MeshFolderMethod::MeshPath(const Scenario& scenario,
                                        int frame) const {
   return JoinPath(JoinPath(JoinPath(JoinPath(root_, scenario.name), "meshes"),
                            SplitName(split)),
-                  FrameFileName(frame));
+                  FrameFileName(frame, ".ply"));
 }
 
 TriangleMesh MeshFolderMethod::PredictedMesh(const Scenario& scenario,

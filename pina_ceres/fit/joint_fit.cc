@@ -22,6 +22,7 @@
 #include "cost_functions/residual_term_cost_function.h"
 #include "pina_ceres/deform/canonical_skeleton.h"
 #include "pina_ceres/deform/network_skinning_field.h"
+#include "pina_ceres/fit/avatar_mesh.h"
 #include "pina_ceres/fit/pretrain.h"
 #include "pina_ceres/fit/term_objective.h"
 #include "pina_ceres/geometry/mesh_distance.h"
@@ -53,13 +54,9 @@ struct AvatarContext {
     model.shape = &shape;
     model.skinning = &skinning;
     model.skeleton = &skeleton;
-    // 10 cm around the canonical body (as examples/track_pose): Broyden
-    // iterates wander a few centimetres in the body's thin direction.
-    Eigen::Vector3d box_min, box_max;
-    canonical_mesh.BoundingBox(&box_min, &box_max);
-    const Eigen::Vector3d margin = Eigen::Vector3d::Constant(0.1);
-    model.search.canonical_box =
-        Eigen::AlignedBox3d(box_min - margin, box_max + margin);
+    // 10 cm around the canonical body: Broyden iterates wander a few
+    // centimetres in the body's thin direction.
+    model.search.canonical_box = CanonicalAvatarBox(avatar, body, 0.1);
     // Broyden on a grid of the skinning network (resampled whenever its
     // weights change), Newton on the network: BENCHMARKS.md, ~5x faster.
     model.search_grid =
@@ -378,17 +375,18 @@ FitObservation ObservationInWorld(const std::string& name,
   return observation;
 }
 
-std::vector<FrameSurfaceError> EvaluateSurfaceErrors(
-    const BodyModel& body,
-    const Avatar& avatar,
+namespace {
+
+// EvaluateSurfaceErrors with the avatar's context and weights.
+std::vector<FrameSurfaceError> SurfaceErrors(
+    const AvatarContext& context,
+    const std::vector<double>& shape_weights,
+    const std::vector<double>& skinning_weights,
     const std::vector<FitObservation>& frames,
     const PoseSequence& poses,
     int max_points,
     uint64_t seed) {
   CHECK_EQ(static_cast<int>(frames.size()), poses.num_frames());
-  const AvatarContext context(body, avatar);
-  std::vector<double> shape_weights = avatar.shape_parameters;
-  std::vector<double> skinning_weights = avatar.skinning_parameters;
   std::mt19937_64 random(seed);
   std::vector<FrameSurfaceError> errors(frames.size());
   for (size_t f = 0; f < frames.size(); ++f) {
@@ -415,6 +413,25 @@ std::vector<FrameSurfaceError> EvaluateSurfaceErrors(
                                  : std::numeric_limits<double>::infinity();
   }
   return errors;
+}
+
+}  // namespace
+
+std::vector<FrameSurfaceError> EvaluateSurfaceErrors(
+    const BodyModel& body,
+    const Avatar& avatar,
+    const std::vector<FitObservation>& frames,
+    const PoseSequence& poses,
+    int max_points,
+    uint64_t seed) {
+  const AvatarContext context(body, avatar);
+  return SurfaceErrors(context,
+                       avatar.shape_parameters,
+                       avatar.skinning_parameters,
+                       frames,
+                       poses,
+                       max_points,
+                       seed);
 }
 
 JointFitResult FitAvatarToFrames(
@@ -446,18 +463,20 @@ JointFitResult FitAvatarToFrames(
   result.avatar = initial;
   result.poses = initial_poses;
   result.poses.betas = initial.betas;
-  result.initial_errors = EvaluateSurfaceErrors(body,
-                                                initial,
-                                                frames,
-                                                result.poses,
-                                                options.num_evaluation_points,
-                                                options.seed + 7919);
-
   const AvatarContext context(body, initial);
   const int num_shape = context.shape.num_parameters();
   const int num_skinning = context.skinning.num_parameters();
   std::vector<double> shape_weights = initial.shape_parameters;
   std::vector<double> skinning_weights = initial.skinning_parameters;
+  // The same held-out points before and after.
+  const uint64_t evaluation_seed = options.seed + 7919;
+  result.initial_errors = SurfaceErrors(context,
+                                        shape_weights,
+                                        skinning_weights,
+                                        frames,
+                                        result.poses,
+                                        options.num_evaluation_points,
+                                        evaluation_seed);
   std::vector<PoseVector>& poses = result.poses.poses;
   std::vector<Eigen::Vector3d>& translations = result.poses.translations;
 
@@ -633,12 +652,13 @@ JointFitResult FitAvatarToFrames(
 
   result.avatar.shape_parameters = shape_weights;
   result.avatar.skinning_parameters = skinning_weights;
-  result.final_errors = EvaluateSurfaceErrors(body,
-                                              result.avatar,
-                                              frames,
-                                              result.poses,
-                                              options.num_evaluation_points,
-                                              options.seed + 7919);
+  result.final_errors = SurfaceErrors(context,
+                                      shape_weights,
+                                      skinning_weights,
+                                      frames,
+                                      result.poses,
+                                      options.num_evaluation_points,
+                                      evaluation_seed);
   result.seconds = SecondsSince(start);
   return result;
 }

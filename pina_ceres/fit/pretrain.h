@@ -204,7 +204,8 @@ struct PretrainResult {
 };
 
 // The network layout chosen by measurement (BENCHMARKS.md "Stage-1
-// pretraining"; pina_pretrain's flag defaults): shape network 4 x 96 with the
+// pretraining"; the defaults of pina_pretrain's flags and pina_fit's stage 1):
+// shape network 4 x 96 with the
 // input again at layer 2 and 6 encoding frequencies, skinning network 3 x 64;
 // no weights, mean shape, default body.
 Avatar DefaultAvatarLayout();

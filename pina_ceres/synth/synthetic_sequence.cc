@@ -3,7 +3,6 @@
 #include <glog/logging.h>
 
 #include <cmath>
-#include <cstdio>
 #include <fstream>
 #include <random>
 
@@ -16,13 +15,6 @@
 
 namespace pina {
 namespace {
-
-std::string FrameName(int64_t frame, const char* extension) {
-  char name[32];
-  std::snprintf(
-      name, sizeof(name), "%06lld%s", static_cast<long long>(frame), extension);
-  return name;
-}
 
 void WriteTextFile(const std::string& path, const std::string& text) {
   WriteFileAtomically(path, [&](const std::string& temp_path) {
@@ -189,15 +181,17 @@ void WriteSyntheticSequence(const ClothedSubject& subject,
         cam_from_world,
         options.noise,
         options.seed * 1000003ull + static_cast<uint64_t>(frame));
-    WriteDepthPng(JoinPath(depth_dir, FrameName(frame, ".png")), sensed.depth);
-    WritePng(JoinPath(mask_dir, FrameName(frame, ".png")), sensed.mask);
+    WriteDepthPng(JoinPath(depth_dir, FrameFileName(frame, ".png")),
+                  sensed.depth);
+    WritePng(JoinPath(mask_dir, FrameFileName(frame, ".png")), sensed.mask);
     if (options.write_gt_meshes) {
-      WriteMesh(JoinPath(gt_dir, "train/" + FrameName(frame, ".ply")), mesh);
+      WriteMesh(JoinPath(gt_dir, "train/" + FrameFileName(frame, ".ply")),
+                mesh);
     }
   });
   if (has_test && options.write_gt_meshes) {
     ParallelFor(0, test_poses.num_frames(), [&](int64_t frame) {
-      WriteMesh(JoinPath(gt_dir, "test/" + FrameName(frame, ".ply")),
+      WriteMesh(JoinPath(gt_dir, "test/" + FrameFileName(frame, ".ply")),
                 subject.PosedMesh(test_poses.poses[frame],
                                   test_poses.translations[frame]));
     });

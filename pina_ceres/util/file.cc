@@ -1,6 +1,7 @@
 #include "pina_ceres/util/file.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -14,20 +15,29 @@ namespace fs = std::filesystem;
 void RequireFile(const std::string& path, const std::string& what) {
   std::error_code error;
   PINA_INPUT_CHECK(fs::is_regular_file(path, error),
-                   what, " '", path, "' does not exist or is not a file");
+                   what,
+                   " '",
+                   path,
+                   "' does not exist or is not a file");
 }
 
 void RequireDirectory(const std::string& path, const std::string& what) {
   std::error_code error;
   PINA_INPUT_CHECK(fs::is_directory(path, error),
-                   what, " '", path, "' does not exist or is not a folder");
+                   what,
+                   " '",
+                   path,
+                   "' does not exist or is not a folder");
 }
 
 void CreateDirectories(const std::string& path) {
   std::error_code error;
   fs::create_directories(path, error);
   PINA_INPUT_CHECK(!error && fs::is_directory(path),
-                   "cannot create folder '", path, "': ", error.message());
+                   "cannot create folder '",
+                   path,
+                   "': ",
+                   error.message());
 }
 
 std::string JoinPath(const std::string& a, const std::string& b) {
@@ -40,18 +50,21 @@ std::string ParentPath(const std::string& path) {
 }
 
 std::string ResolvePath(const std::string& base_dir, const std::string& path) {
-  if (path.empty() || fs::path(path).is_absolute() || base_dir.empty()) return path;
+  if (path.empty() || fs::path(path).is_absolute() || base_dir.empty())
+    return path;
   return (fs::path(base_dir) / path).lexically_normal().string();
 }
 
-std::vector<std::string> ListFiles(const std::string& dir, const std::string& extension) {
+std::vector<std::string> ListFiles(const std::string& dir,
+                                   const std::string& extension) {
   RequireDirectory(dir, "folder");
   std::vector<std::string> files;
   for (const auto& entry : fs::directory_iterator(dir)) {
     if (!entry.is_regular_file()) continue;
     const std::string name = entry.path().filename().string();
     if (name.size() >= extension.size() &&
-        name.compare(name.size() - extension.size(), extension.size(), extension) == 0) {
+        name.compare(
+            name.size() - extension.size(), extension.size(), extension) == 0) {
       files.push_back(entry.path().string());
     }
   }
@@ -59,11 +72,12 @@ std::vector<std::string> ListFiles(const std::string& dir, const std::string& ex
   return files;
 }
 
-void WriteFileAtomically(const std::string& path,
-                         const std::function<void(const std::string& temp_path)>& write) {
+void WriteFileAtomically(
+    const std::string& path,
+    const std::function<void(const std::string& temp_path)>& write) {
   const fs::path target(path);
-  const fs::path temp = target.parent_path() /
-                        ("." + target.filename().string() + ".tmp");
+  const fs::path temp =
+      target.parent_path() / ("." + target.filename().string() + ".tmp");
   try {
     write(temp.string());
   } catch (...) {
@@ -86,6 +100,13 @@ std::string ReadFileToString(const std::string& path) {
   std::ostringstream contents;
   contents << stream.rdbuf();
   return contents.str();
+}
+
+std::string FrameFileName(int64_t frame, const std::string& extension) {
+  char digits[24];
+  std::snprintf(
+      digits, sizeof(digits), "%06lld", static_cast<long long>(frame));
+  return digits + extension;
 }
 
 }  // namespace pina
