@@ -3,6 +3,8 @@
 
 #include <glog/logging.h>
 
+#include <utility>
+
 #include "pina_ceres/util/error.h"
 
 namespace pina {
@@ -56,7 +58,8 @@ BackProjectedDepth BackProjectDepth(const Image<uint16_t>& depth,
 BackProjectedDepth LoadRgbdPoints(const std::string& depth_path,
                                   const std::string& mask_path,
                                   const CameraIntrinsics& camera,
-                                  const DepthConversion& conversion) {
+                                  const DepthConversion& conversion,
+                                  Image<uint8_t>* mask_image) {
   const Image<uint16_t> depth = ReadDepthPng(depth_path);
   Image<uint8_t> mask;
   if (!mask_path.empty()) {
@@ -84,6 +87,7 @@ BackProjectedDepth LoadRgbdPoints(const std::string& depth_path,
                    "] m (depth_scale ",
                    conversion.depth_scale,
                    " m per unit)");
+  if (mask_image != nullptr) *mask_image = std::move(mask);
   return result;
 }
 

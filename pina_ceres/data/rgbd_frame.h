@@ -40,13 +40,15 @@ BackProjectedDepth BackProjectDepth(
     const DepthConversion& conversion,
     const std::string& depth_name = "depth image");
 
-// Reads depth (and mask when `mask_path` is not empty) and back-projects it.
+// Reads depth (and mask when `mask_path` is not empty) and back-projects it;
+// `mask_image` (may be null) receives the mask read (empty without one).
 // Throws InputError naming the file for unreadable images, size mismatches, an
 // all-zero mask, or a frame without any valid point.
 BackProjectedDepth LoadRgbdPoints(const std::string& depth_path,
                                   const std::string& mask_path,
                                   const CameraIntrinsics& camera,
-                                  const DepthConversion& conversion);
+                                  const DepthConversion& conversion,
+                                  Image<uint8_t>* mask_image = nullptr);
 
 }  // namespace pina
 

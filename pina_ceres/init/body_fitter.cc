@@ -260,13 +260,8 @@ void BodyFitter::AddDataTerms(
   const bool clothing_aware = near_solution && options_.clothing_aware;
   const int index = parts->cache.AddFrame(
       pose->pose.data(), pose->translation.data(), betas->data());
-  BodyState state;
-  ComputeBodyState(fit_model_,
-                   pose->pose.data(),
-                   pose->translation.data(),
-                   betas->data(),
-                   false,
-                   &state);
+  // The state AddFrame computed (no further AddFrame before its last use).
+  const BodyState& state = parts->cache.state(index);
   TriangleMesh mesh = MeshOf(body_, PosedVertices(fit_model_, state));
   const std::vector<double*> blocks = {
       pose->pose.data(), pose->translation.data(), betas->data()};
@@ -783,13 +778,17 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
       FramePose natural = poses[f];
       natural.pose.tail<kNumBodyPoseParameters>() =
           NaturalPose().tail<kNumBodyPoseParameters>();
-      std::vector<FramePose> retries = {track(f, natural, false)};
-      if (FitRms(frames[f], retries[0], betas) > reinit_rms) {
-        retries.push_back(
-            track(f, AutomaticStart(frames[f], NaturalPose(), betas), false));
+      // (pose, fit error) of each retry.
+      std::vector<std::pair<FramePose, double>> retries;
+      const FramePose from_natural = track(f, natural, false);
+      retries.emplace_back(from_natural,
+                           FitRms(frames[f], from_natural, betas));
+      if (retries[0].second > reinit_rms) {
+        const FramePose automatic =
+            track(f, AutomaticStart(frames[f], NaturalPose(), betas), false);
+        retries.emplace_back(automatic, FitRms(frames[f], automatic, betas));
       }
-      for (const FramePose& retry : retries) {
-        const double retry_rms = FitRms(frames[f], retry, betas);
+      for (const auto& [retry, retry_rms] : retries) {
         if (options_.verbose) {
           LOG(INFO) << frames[f].name << ": fit rms " << 1e3 * rms[f]
                     << " mm above " << 1e3 * reinit_rms

@@ -39,9 +39,9 @@ inline std::vector<FrameObservation> LoadSyntheticFrames(
     const std::string depth_path = depth_files[f];
     const std::string mask_path = JoinPath(
         JoinPath(dir, "mask"), depth_path.substr(depth_path.rfind('/') + 1));
-    const BackProjectedDepth depth =
-        LoadRgbdPoints(depth_path, mask_path, options.camera, conversion);
-    const Image<uint8_t> mask = ReadMaskPng(mask_path);
+    Image<uint8_t> mask;
+    const BackProjectedDepth depth = LoadRgbdPoints(
+        depth_path, mask_path, options.camera, conversion, &mask);
     frames.push_back(MakeFrameObservation(depth_path,
                                           depth.points,
                                           depth.pixels,

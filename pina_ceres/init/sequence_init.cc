@@ -19,12 +19,12 @@ std::vector<FrameObservation> LoadFrameObservations(
   std::vector<FrameObservation> frames(num_frames);
   ParallelFor(0, num_frames, [&](int64_t f) {
     const SequenceFrame& frame = sequence.frames[f];
+    Image<uint8_t> mask;
     const BackProjectedDepth depth = LoadRgbdPoints(frame.depth_path,
                                                     frame.mask_path,
                                                     sequence.camera,
-                                                    sequence.options.depth);
-    Image<uint8_t> mask;
-    if (!frame.mask_path.empty()) mask = ReadMaskPng(frame.mask_path);
+                                                    sequence.options.depth,
+                                                    &mask);
     frames[f] = MakeFrameObservation(frame.depth_path,
                                      depth.points,
                                      depth.pixels,
