@@ -83,11 +83,10 @@ for subject in tight skirt jacket_hood; do
   done
 done
 
-# Fitting tools: when pina_fit exists, run it per scenario so that it writes
-# $AVATAR_DIR/<scenario>/meshes/{train,test}/NNNNNN.ply, then set AVATAR_DIR.
-# (pina_fit's interface is not fixed yet, so this script does not call it.)
-if [[ -x "$build_dir/tools/pina_fit" && -z "$avatar_dir" ]]; then
-  echo "scenarios: pina_fit is built but AVATAR_DIR is not set: scoring the baselines only"
+# Avatars: bench/fit_scenarios.sh runs pina_fit and pina_animate on these scenarios and
+# scores them; AVATAR_DIR here scores meshes already written there.
+if [[ -z "$avatar_dir" ]]; then
+  echo "scenarios: no AVATAR_DIR: scoring the baselines only (bench/fit_scenarios.sh fits avatars)"
 fi
 bench_flags=(--scenarios_dir="$scenarios" --output="$out/bench_table.md"
   --max_frames="$max_frames" --num_samples="$num_samples" --seed="$seed")

@@ -67,11 +67,7 @@ void ExpectTwoMeshes(const std::string& out) {
 void ExpectOneLineErrorAndNoOutput(const ToolRun& result,
                                    const std::string& out,
                                    const std::string& expected) {
-  EXPECT_EQ(result.exit_status, 1) << result.err;
-  EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1)
-      << result.err;
-  EXPECT_EQ(result.err.rfind("error: ", 0), 0u) << result.err;
-  EXPECT_NE(result.err.find(expected), std::string::npos) << result.err;
+  ExpectOneLineError(result, expected);
   EXPECT_FALSE(fs::exists(out));
 }
 

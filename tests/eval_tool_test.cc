@@ -31,7 +31,8 @@ ToolRun RunEval(const std::string& cwd, const std::string& arguments) {
 }
 
 // The bad-input contract: exit 1, one line on stderr starting with `prefix`.
-void ExpectOneLineError(const ToolRun& result, const std::string& prefix) {
+void ExpectOneErrorLineStartingWith(const ToolRun& result,
+                                    const std::string& prefix) {
   EXPECT_EQ(result.exit_status, 1);
   EXPECT_EQ(result.err.rfind(prefix, 0), 0u) << result.err;
   EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1)
@@ -111,19 +112,21 @@ TEST(EvalTool, ScaledSphereAndFoldersMatchedByName) {
   WriteMesh(JoinPath(dir, "gt/c.ply"), Sphere(0.3));
   const ToolRun missing =
       RunEval(dir, "--pred=pred --gt=gt --csv=missing.csv --num_samples=20000");
-  ExpectOneLineError(missing, "error: pred/c.ply: no predicted mesh");
+  ExpectOneErrorLineStartingWith(missing,
+                                 "error: pred/c.ply: no predicted mesh");
   EXPECT_FALSE(fs::exists(JoinPath(dir, "missing.csv")));
 }
 
 TEST(EvalTool, BadInputsFailWithOneLine) {
   const std::string dir = MakeTestDir();
   WriteMesh(JoinPath(dir, "sphere.ply"), Sphere(0.3));
-  ExpectOneLineError(RunEval(dir, "--pred=nope.ply --gt=sphere.ply"),
-                     "error: nope.ply: does not exist");
+  ExpectOneErrorLineStartingWith(
+      RunEval(dir, "--pred=nope.ply --gt=sphere.ply"),
+      "error: nope.ply: does not exist");
   TriangleMesh points_only;
   points_only.vertices = Sphere(0.3).vertices;
   WriteMesh(JoinPath(dir, "empty.ply"), points_only);
-  ExpectOneLineError(
+  ExpectOneErrorLineStartingWith(
       RunEval(dir, "--pred=sphere.ply --gt=empty.ply --csv=x.csv"),
       "error: empty.ply: the mesh has no triangles");
   std::ofstream(JoinPath(dir, "garbage.ply")) << "not a mesh\n";
@@ -133,10 +136,10 @@ TEST(EvalTool, BadInputsFailWithOneLine) {
   EXPECT_NE(garbage.err.find("garbage.ply"), std::string::npos) << garbage.err;
   EXPECT_EQ(std::count(garbage.err.begin(), garbage.err.end(), '\n'), 1);
   CreateDirectories(JoinPath(dir, "folder"));
-  ExpectOneLineError(RunEval(dir, "--pred=folder --gt=sphere.ply"),
-                     "error: sphere.ply: expected a folder");
-  ExpectOneLineError(RunEval(dir, "--gt=sphere.ply"),
-                     "error: --pred is required");
+  ExpectOneErrorLineStartingWith(RunEval(dir, "--pred=folder --gt=sphere.ply"),
+                                 "error: sphere.ply: expected a folder");
+  ExpectOneErrorLineStartingWith(RunEval(dir, "--gt=sphere.ply"),
+                                 "error: --pred is required");
   EXPECT_FALSE(fs::exists(JoinPath(dir, "x.csv")));
 }
 
@@ -197,7 +200,7 @@ TEST(BenchTool, WritesTheBaselineTable) {
 
   // No scenarios / an avatar folder without meshes: one-line errors.
   CreateDirectories(JoinPath(dir, "empty"));
-  ExpectOneLineError(
+  ExpectOneErrorLineStartingWith(
       RunTool(
           PINA_BENCH_BINARY, dir, "--scenarios_dir=empty --output=out/none.md"),
       "error: empty: no scenario folders");

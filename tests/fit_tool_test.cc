@@ -7,7 +7,6 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
 #include <string>
 
 #include "pina_ceres/body/default_body.h"
@@ -60,11 +59,6 @@ std::string MakeSequence(const std::string& root) {
   return seq;
 }
 
-std::string ReadText(const std::string& path) {
-  std::ifstream stream(path);
-  return std::string(std::istreambuf_iterator<char>(stream), {});
-}
-
 TEST(FitTool, WithoutInitialPosesFitsTheBodyAndWritesTheAvatar) {
   const std::string root = MakeTestDir();
   MakeSequence(root);
@@ -74,7 +68,7 @@ TEST(FitTool, WithoutInitialPosesFitsTheBodyAndWritesTheAvatar) {
   const std::string out = JoinPath(root, "out");
   // The body fit ran and its poses started stage 2.
   EXPECT_TRUE(fs::exists(JoinPath(out, "init_poses.npz")));
-  const std::string log = ReadText(JoinPath(out, "pina_fit.log"));
+  const std::string log = ReadFileToString(JoinPath(out, "pina_fit.log"));
   EXPECT_NE(log.find("fitting the body to every frame"), std::string::npos);
   EXPECT_NE(log.find("stage 2 done"), std::string::npos);
 
@@ -88,10 +82,11 @@ TEST(FitTool, WithoutInitialPosesFitsTheBodyAndWritesTheAvatar) {
        {"canonical.ply", "meshes/000000.ply", "meshes/000001.ply"}) {
     EXPECT_GT(ReadMesh(JoinPath(out, mesh)).faces.size(), 500u) << mesh;
   }
-  const std::string losses = ReadText(JoinPath(out, "losses.csv"));
+  const std::string losses = ReadFileToString(JoinPath(out, "losses.csv"));
   EXPECT_NE(losses.find("\nposes,0,"), std::string::npos);
   EXPECT_NE(losses.find("\nnetworks,0,"), std::string::npos);
-  const std::string errors = ReadText(JoinPath(out, "frame_errors.csv"));
+  const std::string errors =
+      ReadFileToString(JoinPath(out, "frame_errors.csv"));
   EXPECT_EQ(std::count(errors.begin(), errors.end(), '\n'), 3) << errors;
 }
 
@@ -122,14 +117,6 @@ TEST(FitTool, FramesMarkedInvalidAreLeftOut) {
   const PoseSequence fitted = ReadPoseSequence(JoinPath(out, "poses.npz"));
   EXPECT_EQ(fitted.poses[1], initial.poses[1]);
   EXPECT_EQ(fitted.translations[1], initial.translations[1]);
-}
-
-void ExpectOneLineError(const ToolRun& result, const std::string& expected) {
-  EXPECT_EQ(result.exit_status, 1) << result.err;
-  EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1)
-      << result.err;
-  EXPECT_EQ(result.err.rfind("error: ", 0), 0u) << result.err;
-  EXPECT_NE(result.err.find(expected), std::string::npos) << result.err;
 }
 
 TEST(FitTool, BadInputFailsWithOneLineAndNoOutput) {

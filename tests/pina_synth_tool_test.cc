@@ -209,11 +209,8 @@ void ExpectOneLineErrorAndNoSequence(const std::string& root,
                                      const std::string& bad_flag,
                                      const std::string& expected) {
   const ToolRun result = RunSynth(root, std::string(kTinyRun) + " " + bad_flag);
-  EXPECT_EQ(result.exit_status, 1) << bad_flag << ": " << result.err;
-  EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1)
-      << result.err;
-  EXPECT_EQ(result.err.rfind("error: ", 0), 0u) << result.err;
-  EXPECT_NE(result.err.find(expected), std::string::npos) << result.err;
+  SCOPED_TRACE(bad_flag);
+  ExpectOneLineError(result, expected);
   // Checked before the output folder is made: nothing at all is written.
   const std::string out = JoinPath(root, "out");
   EXPECT_FALSE(fs::exists(out)) << bad_flag;

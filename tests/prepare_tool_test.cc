@@ -134,13 +134,7 @@ void ExpectFailsCleanly(const std::string& root,
                         const std::string& expected_in_message) {
   const ToolRun result = RunPrepare(
       root, "--flagfile=seq/seq.flags --output_dir=" + JoinPath(root, "out"));
-  EXPECT_EQ(result.exit_status, 1) << result.err;
-  // Exactly one line on stderr: "error: <file>: ...".
-  EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1)
-      << result.err;
-  EXPECT_EQ(result.err.rfind("error: ", 0), 0u) << result.err;
-  EXPECT_NE(result.err.find(expected_in_message), std::string::npos)
-      << result.err;
+  ExpectOneLineError(result, expected_in_message);  // "error: <file>: ...".
   EXPECT_TRUE(PlyFiles(JoinPath(root, "out")).empty());
 }
 

@@ -119,4 +119,12 @@ double ExpectJacobiansMatchCentralDifferences(
   return worst;
 }
 
+void ExpectOneLineError(const ToolRun& result, const std::string& expected) {
+  EXPECT_EQ(result.exit_status, 1) << result.err;
+  EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1)
+      << result.err;
+  EXPECT_EQ(result.err.rfind("error: ", 0), 0u) << result.err;
+  EXPECT_NE(result.err.find(expected), std::string::npos) << result.err;
+}
+
 }  // namespace pina

@@ -53,6 +53,10 @@ ToolRun RunTool(const std::string& binary,
                 const std::string& arguments,
                 const std::string& environment = "");
 
+// The tools' bad-input contract: exit status 1 and exactly one line on stderr,
+// "error: ..." containing `expected`.
+void ExpectOneLineError(const ToolRun& result, const std::string& expected);
+
 // Central-difference Jacobian of f: R^n -> R^m at x, with step h.
 Eigen::MatrixXd NumericJacobian(
     const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f,
