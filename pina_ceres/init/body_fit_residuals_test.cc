@@ -106,16 +106,28 @@ TEST(MaskDistanceMap, IsTheDistanceToTheMaskWithItsGradient) {
   EXPECT_NEAR(map.Sample(95, 105), std::hypot(6.0, 6.0), 0.05);
   // Beyond the image border the distance keeps growing with slope 1.
   EXPECT_NEAR(map.Sample(-5, 50), 65.0, 1e-3);
-  Eigen::Vector2d gradient;
-  const double u = 30.3, v = 50.6;
-  map.Sample(u, v, &gradient);
+  // The gradient against central differences inside the image and beyond
+  // each border (where the slope outside the image takes over).
   const double h = 1e-5;
-  EXPECT_NEAR(gradient.x(),
-              (map.Sample(u + h, v) - map.Sample(u - h, v)) / (2 * h),
-              1e-4);
-  EXPECT_NEAR(gradient.y(),
-              (map.Sample(u, v + h) - map.Sample(u, v - h)) / (2 * h),
-              1e-4);
+  for (const Eigen::Vector2d& point :
+       {Eigen::Vector2d(30.3, 50.6),
+        Eigen::Vector2d(-5.3, 50.6),
+        Eigen::Vector2d(70.2, -4.7),
+        Eigen::Vector2d(kCamera.width + 3.4, kCamera.height + 2.2)}) {
+    const double u = point.x(), v = point.y();
+    Eigen::Vector2d gradient;
+    map.Sample(u, v, &gradient);
+    EXPECT_NEAR(gradient.x(),
+                (map.Sample(u + h, v) - map.Sample(u - h, v)) / (2 * h),
+                1e-4)
+        << u << ", " << v;
+    EXPECT_NEAR(gradient.y(),
+                (map.Sample(u, v + h) - map.Sample(u, v - h)) / (2 * h),
+                1e-4)
+        << u << ", " << v;
+  }
+  Eigen::Vector2d gradient;
+  map.Sample(30.3, 50.6, &gradient);
   EXPECT_NEAR(gradient.x(), -1.0, 1e-3);
   Image<uint8_t> empty(8, 8);
   EXPECT_NE(InputErrorMessage([&] {
