@@ -3,8 +3,11 @@
 #include <glog/logging.h>
 
 #include <Eigen/Geometry>
+#include <array>
 #include <cmath>
 
+#include "pina_ceres/body/body_model.h"
+#include "pina_ceres/body/default_body.h"
 #include "pina_ceres/io/npz.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
@@ -32,6 +35,15 @@ enum Joint {
   kLeftElbow = 18,
   kRightElbow = 19,
 };
+
+// squat_arms_up repeats its squat every kSquatArmsUpPeriod frames.
+constexpr int kSquatArmsUpPeriod = 12;
+
+// Motions whose translation is solved so that the ankles stay where they are
+// in the rest pose (feet planted) instead of PelvisDrop's pelvis height.
+bool PlantsFeet(const std::string& name) {
+  return name == "squat_arms_up" || name == "turn_in_place";
+}
 
 void SetJoint(int joint, const Eigen::Vector3d& axis_angle, PoseVector* pose) {
   pose->segment<3>(3 * joint) = axis_angle;
@@ -124,6 +136,41 @@ PoseVector MotionPose(const std::string& name, double phase) {
     for (int joint : {kSpine1, kSpine2, kSpine3}) {
       SetJoint(joint, Eigen::Vector3d(0, 15 * kDegree * s, 0), &pose);
     }
+  } else if (name == "squat_arms_up") {
+    // A deep overhead squat: thighs just above horizontal (hips 85 degrees),
+    // knees bent 110 degrees, the shins leaning 25 degrees forward and the
+    // ankles flexed by as much, so the feet stay flat on the floor; the
+    // torso leans 30 degrees forward and the arms point up past the head,
+    // tilted back against the lean.
+    SetLeg(
+        kLeftHip, kLeftKnee, 85 * kDegree * bump, 110 * kDegree * bump, &pose);
+    SetLeg(kRightHip,
+           kRightKnee,
+           85 * kDegree * bump,
+           110 * kDegree * bump,
+           &pose);
+    SetJoint(kLeftAnkle, Eigen::Vector3d(-25 * kDegree * bump, 0, 0), &pose);
+    SetJoint(kRightAnkle, Eigen::Vector3d(-25 * kDegree * bump, 0, 0), &pose);
+    SetJoint(kSpine1, Eigen::Vector3d(20 * kDegree * bump, 0, 0), &pose);
+    SetJoint(kSpine2, Eigen::Vector3d(10 * kDegree * bump, 0, 0), &pose);
+    SetArms(-75 * kDegree,
+            -30 * kDegree * bump,
+            -75 * kDegree,
+            -30 * kDegree * bump,
+            &pose);
+    SetJoint(kLeftElbow, Eigen::Vector3d(0, 10 * kDegree, 0), &pose);
+    SetJoint(kRightElbow, Eigen::Vector3d(0, -10 * kDegree, 0), &pose);
+  } else if (name == "turn_in_place") {
+    // Standing still (the root turn comes from turn_degrees) with the arms
+    // hanging and swinging a little, and the head looking around.
+    SetArms(70 * kDegree + 5 * kDegree * s,
+            15 * kDegree * s,
+            70 * kDegree - 5 * kDegree * s,
+            -15 * kDegree * s,
+            &pose);
+    SetJoint(kLeftElbow, Eigen::Vector3d(0, 20 * kDegree * bump, 0), &pose);
+    SetJoint(kRightElbow, Eigen::Vector3d(0, -20 * kDegree * bump, 0), &pose);
+    SetJoint(kNeck, Eigen::Vector3d(0, 10 * kDegree * s, 0), &pose);
   } else {
     std::string names;
     for (const std::string& known : ProceduralMotionNames())
@@ -143,11 +190,41 @@ double PelvisDrop(const std::string& name, double phase) {
   return 0.0;
 }
 
+// Translation that keeps the midpoint of the ankles of the default body where
+// it is in the rest pose (before the root's yaw, which turns the body about the
+// pelvis like every other motion), so planted feet neither sink nor slide:
+// the mean of the two ankle offsets from FK of `pose` without its root
+// rotation, rotated by that root rotation.
+Eigen::Vector3d PlantedFeetTranslation(const PoseVector& pose) {
+  static const RestJoints rest = DefaultBodyRestJoints();
+  constexpr std::array<int, 2> kAnkles = {kLeftAnkle, kRightAnkle};
+  PoseVector body_pose = pose;
+  body_pose.head<3>().setZero();
+  BoneTransforms<double> bones;
+  const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
+  ComputeBoneTransforms(
+      kSmplParents, rest, body_pose.data(), zero.data(), &bones);
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  for (int ankle : kAnkles) {
+    const Eigen::Vector3d joint = rest.row(ankle).transpose();
+    offset +=
+        0.5 *
+        (joint - (bones[ankle].leftCols<3>() * joint + bones[ankle].col(3)));
+  }
+  return AxisAngleToRotation(pose.data()) * offset;
+}
+
 }  // namespace
 
 const std::vector<std::string>& ProceduralMotionNames() {
-  static const std::vector<std::string> names = {
-      "walk", "turn", "squat", "arm_raise", "reach", "twist"};
+  static const std::vector<std::string> names = {"walk",
+                                                 "turn",
+                                                 "squat",
+                                                 "arm_raise",
+                                                 "reach",
+                                                 "twist",
+                                                 "squat_arms_up",
+                                                 "turn_in_place"};
   return names;
 }
 
@@ -159,6 +236,12 @@ const std::vector<std::string>& TrainingMotionNames() {
 const std::vector<std::string>& TestMotionNames() {
   static const std::vector<std::string> names = {
       "squat", "arm_raise", "reach", "twist"};
+  return names;
+}
+
+const std::vector<std::string>& PoseInitMotionNames() {
+  static const std::vector<std::string> names = {"squat_arms_up",
+                                                 "turn_in_place"};
   return names;
 }
 
@@ -180,7 +263,10 @@ PoseSequence MakeProceduralMotion(const std::string& name,
                    num_frames);
   PoseSequence sequence;
   for (int frame = 0; frame < num_frames; ++frame) {
-    const double phase = static_cast<double>(frame) / num_frames;
+    const double phase = name == "squat_arms_up"
+                             ? static_cast<double>(frame % kSquatArmsUpPeriod) /
+                                   kSquatArmsUpPeriod
+                             : static_cast<double>(frame) / num_frames;
     PoseVector pose = MotionPose(name, phase);
     const double yaw = num_frames > 1
                            ? turn_degrees * kDegree * frame / (num_frames - 1)
@@ -188,7 +274,8 @@ PoseSequence MakeProceduralMotion(const std::string& name,
     pose.head<3>() = Eigen::Vector3d(0, yaw, 0);
     sequence.poses.push_back(pose);
     sequence.translations.push_back(
-        Eigen::Vector3d(0, -PelvisDrop(name, phase), 0));
+        PlantsFeet(name) ? PlantedFeetTranslation(pose)
+                         : Eigen::Vector3d(0, -PelvisDrop(name, phase), 0));
   }
   return sequence;
 }

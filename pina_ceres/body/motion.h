@@ -30,19 +30,32 @@ struct PoseSequence {
 };
 
 // Names accepted by MakeProceduralMotion: walk, turn, squat, arm_raise, reach,
-// twist.
+// twist, squat_arms_up, turn_in_place.
 const std::vector<std::string>& ProceduralMotionNames();
 // The split used by synthetic benchmarks: avatars are trained on the training
 // motions (walk, turn) and animated with the unseen test motions (squat,
-// arm_raise, reach, twist). The two lists are disjoint and together are
-// ProceduralMotionNames().
+// arm_raise, reach, twist). The motions made for pose-initialisation scenarios
+// (squat_arms_up, turn_in_place) are in neither. The three lists are disjoint
+// and together are ProceduralMotionNames().
 const std::vector<std::string>& TrainingMotionNames();
 const std::vector<std::string>& TestMotionNames();
+const std::vector<std::string>& PoseInitMotionNames();
 
-// `num_frames` poses of the named motion, one full cycle over the sequence,
-// with the body rotating about the vertical axis by `turn_degrees` in total (so
-// a fixed camera sees it from several sides). Translations keep the feet near y
-// = 0 for the default body. Throws InputError for an unknown name.
+// `num_frames` poses of the named motion, one full cycle over the sequence
+// (squat_arms_up: one squat every 12 frames, repeated), with the body rotating
+// about the vertical axis by `turn_degrees` in total, linearly from 0 at the
+// first frame to turn_degrees at the last (so a fixed camera sees it from
+// several sides; 360 over 30 frames is a full circle in steps of 360/29 = 12.4
+// degrees whose last frame faces like the first). Translations keep the feet
+// near the rest pose's floor (the soles at y = -1.19 for the default body):
+// squat_arms_up and turn_in_place keep the default body's ankles exactly at
+// their rest height and place (feet planted; the pelvis moves down and back in
+// the squat), the other motions lower the pelvis by a designed amount. Throws
+// InputError for an unknown name.
+//   squat_arms_up: from standing to a deep squat (hips 85 degrees, knees 110,
+//     feet flat) and back, arms raised overhead throughout.
+//   turn_in_place: standing, arms hanging and swinging a little, head looking
+//     around; the turn itself is turn_degrees.
 PoseSequence MakeProceduralMotion(const std::string& name,
                                   int num_frames,
                                   double turn_degrees = 0.0);

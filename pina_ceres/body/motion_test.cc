@@ -4,8 +4,11 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 
+#include "pina_ceres/body/body_model.h"
+#include "pina_ceres/body/default_body.h"
 #include "pina_ceres/io/npz.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
@@ -32,20 +35,162 @@ TEST(Motion, EveryProceduralMotionIsFiniteAndMoves) {
   }
 }
 
-TEST(Motion, TrainingAndTestMotionsAreDisjointAndComplete) {
-  std::vector<std::string> all = TrainingMotionNames();
-  for (const std::string& name : TestMotionNames()) {
-    EXPECT_EQ(
-        std::count(
-            TrainingMotionNames().begin(), TrainingMotionNames().end(), name),
-        0)
-        << name;
-    all.push_back(name);
+TEST(Motion, TrainingTestAndPoseInitMotionsAreDisjointAndComplete) {
+  std::vector<std::string> all;
+  for (const auto* list :
+       {&TrainingMotionNames(), &TestMotionNames(), &PoseInitMotionNames()}) {
+    for (const std::string& name : *list) {
+      EXPECT_EQ(std::count(all.begin(), all.end(), name), 0) << name;
+      all.push_back(name);
+    }
   }
   std::vector<std::string> known = ProceduralMotionNames();
   std::sort(all.begin(), all.end());
   std::sort(known.begin(), known.end());
   EXPECT_EQ(all, known);
+  // The benchmark split is the one it has always been.
+  EXPECT_EQ(TrainingMotionNames(), std::vector<std::string>({"walk", "turn"}));
+  EXPECT_EQ(TestMotionNames(),
+            std::vector<std::string>({"squat", "arm_raise", "reach", "twist"}));
+}
+
+const BodyModel& DefaultBody() {
+  static const BodyModel body = MakeDefaultBody();
+  return body;
+}
+
+// Posed joint positions (world) of the default body.
+std::array<Eigen::Vector3d, kNumJoints> PosedJoints(
+    const PoseVector& pose, const Eigen::Vector3d& translation) {
+  const BodyPoser poser(DefaultBody(), Eigen::VectorXd());
+  BoneTransforms<double> bones;
+  poser.PoseVertices(pose, translation, &bones);
+  std::array<Eigen::Vector3d, kNumJoints> joints;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const Eigen::Vector3d rest = poser.rest_joints().row(j).transpose();
+    joints[j] = bones[j].leftCols<3>() * rest + bones[j].col(3);
+  }
+  return joints;
+}
+
+double LowestY(const PoseVector& pose, const Eigen::Vector3d& translation) {
+  const BodyPoser poser(DefaultBody(), Eigen::VectorXd());
+  return poser.PoseVertices(pose, translation).col(1).minCoeff();
+}
+
+// Highest posed vertex of the head (skinned mostly to the head joint).
+double HeadTopY(const PoseVector& pose, const Eigen::Vector3d& translation) {
+  const BodyPoser poser(DefaultBody(), Eigen::VectorXd());
+  const Eigen::MatrixXd vertices = poser.PoseVertices(pose, translation);
+  double top = -1e9;
+  for (int v = 0; v < vertices.rows(); ++v) {
+    if (DefaultBody().skinning_weights(v, 15) > 0.5) {
+      top = std::max(top, vertices(v, 1));
+    }
+  }
+  return top;
+}
+
+double Degrees(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) *
+         180.0 / M_PI;
+}
+
+constexpr int kLeftHip = 1, kLeftKnee = 4, kLeftAnkle = 7, kRightHip = 2,
+              kRightKnee = 5, kRightAnkle = 8, kHead = 15, kLeftElbow = 18,
+              kLeftWrist = 20, kRightWrist = 21, kLeftShoulder = 16;
+
+TEST(Motion, SquatArmsUpIsADeepSquatWithFeetOnTheFloorAndArmsOverhead) {
+  const PoseSequence squat = MakeProceduralMotion("squat_arms_up", 12, 0.0);
+  const double floor = LowestY(PoseVector::Zero(), Eigen::Vector3d::Zero());
+  const std::array<Eigen::Vector3d, kNumJoints> rest =
+      PosedJoints(PoseVector::Zero(), Eigen::Vector3d::Zero());
+  double deepest_drop = 0;
+  for (int frame = 0; frame < 12; ++frame) {
+    SCOPED_TRACE(frame);
+    const PoseVector& pose = squat.poses[frame];
+    const Eigen::Vector3d& translation = squat.translations[frame];
+    const std::array<Eigen::Vector3d, kNumJoints> joints =
+        PosedJoints(pose, translation);
+    // Feet planted: the soles stay on the floor (within 1.5 cm, the heel
+    // rounding as the ankle flexes) and the ankles where they stood.
+    EXPECT_NEAR(LowestY(pose, translation), floor, 0.015);
+    for (int ankle : {kLeftAnkle, kRightAnkle}) {
+      EXPECT_LT((joints[ankle] - rest[ankle]).norm(), 0.01);
+    }
+    // Both wrists above the top of the head, elbows above the shoulders.
+    const double head_top = HeadTopY(pose, translation);
+    for (int wrist : {kLeftWrist, kRightWrist}) {
+      EXPECT_GT(joints[wrist].y(), head_top) << wrist;
+    }
+    EXPECT_GT(joints[kLeftElbow].y(), joints[kLeftShoulder].y() + 0.1);
+    deepest_drop = std::max(deepest_drop, rest[0].y() - joints[0].y());
+  }
+  // The bottom of the squat (frame 6): knees bent 100-120 degrees, thighs
+  // within 10 degrees of horizontal, the pelvis some 40 cm lower.
+  const std::array<Eigen::Vector3d, kNumJoints> bottom =
+      PosedJoints(squat.poses[6], squat.translations[6]);
+  for (const auto& [hip, knee, ankle] :
+       {std::array<int, 3>{kLeftHip, kLeftKnee, kLeftAnkle},
+        std::array<int, 3>{kRightHip, kRightKnee, kRightAnkle}}) {
+    const Eigen::Vector3d thigh = bottom[knee] - bottom[hip];
+    const Eigen::Vector3d shin = bottom[ankle] - bottom[knee];
+    const double knee_angle = Degrees(thigh, shin);
+    EXPECT_GT(knee_angle, 100);
+    EXPECT_LT(knee_angle, 120);
+    EXPECT_LT(std::abs(Degrees(thigh, Eigen::Vector3d::UnitY()) - 90), 10);
+    EXPECT_GT(thigh.z(), 0.3);  // Forward.
+  }
+  EXPECT_GT(deepest_drop, 0.35);
+  EXPECT_NEAR(deepest_drop, rest[0].y() - bottom[0].y(), 1e-9);
+}
+
+TEST(Motion, SquatArmsUpRepeatsEveryTwelveFrames) {
+  const PoseSequence squat = MakeProceduralMotion("squat_arms_up", 30, 0.0);
+  for (int frame = 0; frame + 12 < 30; ++frame) {
+    EXPECT_EQ(squat.poses[frame], squat.poses[frame + 12]) << frame;
+    EXPECT_LT(
+        (squat.translations[frame] - squat.translations[frame + 12]).norm(),
+        1e-12);
+  }
+  EXPECT_GT((squat.poses[6] - squat.poses[0]).norm(), 1.0);
+}
+
+TEST(Motion, TurnInPlaceTurnsAFullCircleOnPlantedFeet) {
+  const PoseSequence turn = MakeProceduralMotion("turn_in_place", 30, 360.0);
+  const double floor = LowestY(PoseVector::Zero(), Eigen::Vector3d::Zero());
+  double max_arm_change = 0;
+  for (int frame = 0; frame < 30; ++frame) {
+    // 360 / 29 degrees per frame about the vertical axis.
+    const Eigen::Vector3d root = turn.poses[frame].head<3>();
+    EXPECT_NEAR(root.y(), 2 * M_PI * frame / 29, 1e-12);
+    EXPECT_EQ(root.x(), 0);
+    EXPECT_EQ(root.z(), 0);
+    EXPECT_NEAR(
+        LowestY(turn.poses[frame], turn.translations[frame]), floor, 0.005);
+    max_arm_change = std::max(max_arm_change,
+                              (turn.poses[frame].segment<3>(3 * kLeftShoulder) -
+                               turn.poses[0].segment<3>(3 * kLeftShoulder))
+                                  .norm());
+  }
+  // Small arm motion: more than 5 and less than 40 degrees.
+  EXPECT_GT(max_arm_change, 5 * M_PI / 180);
+  EXPECT_LT(max_arm_change, 40 * M_PI / 180);
+}
+
+TEST(Motion, A360DegreeTurnEndsFacingLikeItStarted) {
+  // --turn_degrees=360 --num_frames=30 makes a full circle for every motion:
+  // the last frame's root rotation is the first one's.
+  for (const std::string& name : {"walk", "turn_in_place"}) {
+    const PoseSequence motion = MakeProceduralMotion(name, 30, 360.0);
+    const Eigen::Matrix3d first =
+        AxisAngleToRotation(motion.poses.front().data());
+    const Eigen::Matrix3d last =
+        AxisAngleToRotation(motion.poses.back().data());
+    EXPECT_LT((first - last).norm(), 1e-9) << name;
+    const Eigen::Matrix3d half = AxisAngleToRotation(motion.poses[15].data());
+    EXPECT_GT((first - half).norm(), 2.0) << name;  // Faces away half-way.
+  }
 }
 
 TEST(Motion, UnknownMotionIsAnInputError) {
