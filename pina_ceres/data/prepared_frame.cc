@@ -18,7 +18,8 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
 }  // namespace
 
 PreparedFrame PrepareFrame(const Sequence& sequence,
-                           const SequenceFrame& frame) {
+                           const SequenceFrame& frame,
+                           EmptyFramePolicy empty_frames) {
   PreparedFrame prepared;
   prepared.frame_index = frame.index;
   prepared.source_file = frame.depth_path;
@@ -27,15 +28,25 @@ PreparedFrame PrepareFrame(const Sequence& sequence,
   BackProjectedDepth depth = LoadRgbdPoints(frame.depth_path,
                                             frame.mask_path,
                                             sequence.camera,
-                                            sequence.options.depth);
+                                            sequence.options.depth,
+                                            nullptr,
+                                            empty_frames);
+  prepared.skip_reason = depth.empty_reason;
   prepared.stats.mask_pixels = depth.num_mask_pixels;
   prepared.stats.raw_points = static_cast<int64_t>(depth.points.size());
   prepared.stats.load_seconds = SecondsSince(start);
+  if (depth.points.empty()) return prepared;  // kKeep: skip_reason is set.
 
   start = std::chrono::steady_clock::now();
   prepared.points = CleanPointCloud(depth.points, sequence.options.cleaning);
   prepared.stats.cleaned_points = static_cast<int64_t>(prepared.points.size());
   prepared.stats.cleaning_seconds = SecondsSince(start);
+  if (prepared.points.empty()) {
+    prepared.skip_reason = StrCat(frame.depth_path,
+                                  ": no point left after cleaning (",
+                                  depth.points.size(),
+                                  " valid depth points)");
+  }
 
   start = std::chrono::steady_clock::now();
   EstimateNormals(prepared.points,
@@ -47,12 +58,14 @@ PreparedFrame PrepareFrame(const Sequence& sequence,
 }
 
 std::vector<PreparedFrame> PrepareFrames(
-    const Sequence& sequence, const std::vector<SequenceFrame>& frames) {
+    const Sequence& sequence,
+    const std::vector<SequenceFrame>& frames,
+    EmptyFramePolicy empty_frames) {
   const std::vector<SequenceFrame>& selected =
       frames.empty() ? sequence.frames : frames;
   std::vector<PreparedFrame> prepared(selected.size());
   ParallelFor(0, static_cast<int64_t>(selected.size()), [&](int64_t i) {
-    prepared[i] = PrepareFrame(sequence, selected[i]);
+    prepared[i] = PrepareFrame(sequence, selected[i], empty_frames);
   });
   return prepared;
 }

@@ -34,19 +34,30 @@ struct PreparedFrame {
   std::vector<Eigen::Vector3d> normals;  // Unit, facing the camera.
   std::vector<float> confidence;  // Planarity in [0, 1] (see data/normals.h).
   PreparedFrameStats stats;
+  // Empty `points` (EmptyFramePolicy::kKeep only): one line naming the file
+  // and why (an empty mask, no valid depth, nothing left after cleaning).
+  std::string skip_reason;
+  bool usable() const { return !points.empty(); }
 };
 
 // Loads, cleans and estimates normals for one frame; inner loops use
-// NumThreads().
-PreparedFrame PrepareFrame(const Sequence& sequence,
-                           const SequenceFrame& frame);
+// NumThreads(). A frame without person points is an InputError naming the file
+// (EmptyFramePolicy::kThrow) or comes back without points and with
+// `skip_reason` set (kKeep; also when cleaning leaves no point). Unreadable
+// images and size or pixel-type mismatches always throw.
+PreparedFrame PrepareFrame(
+    const Sequence& sequence,
+    const SequenceFrame& frame,
+    EmptyFramePolicy empty_frames = EmptyFramePolicy::kThrow);
 
 // All frames of the sequence. Parallel over frames (each frame serial): the PCL
 // filters are single-threaded, so frame-level parallelism keeps both cores busy
 // for the whole frame; measured in bench/normals_bench.cc. `frames` empty:
-// sequence.frames.
+// sequence.frames. `empty_frames` as for PrepareFrame.
 std::vector<PreparedFrame> PrepareFrames(
-    const Sequence& sequence, const std::vector<SequenceFrame>& frames = {});
+    const Sequence& sequence,
+    const std::vector<SequenceFrame>& frames = {},
+    EmptyFramePolicy empty_frames = EmptyFramePolicy::kThrow);
 
 // "frame 3 (000003.png): 152340 valid of 160000 mask pixels -> 150112 points,
 // load 9 ms, ...".

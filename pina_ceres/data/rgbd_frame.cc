@@ -59,34 +59,39 @@ BackProjectedDepth LoadRgbdPoints(const std::string& depth_path,
                                   const std::string& mask_path,
                                   const CameraIntrinsics& camera,
                                   const DepthConversion& conversion,
-                                  Image<uint8_t>* mask_image) {
+                                  Image<uint8_t>* mask_image,
+                                  EmptyFramePolicy empty_frames) {
   const Image<uint16_t> depth = ReadDepthPng(depth_path);
   Image<uint8_t> mask;
-  if (!mask_path.empty()) {
-    mask = ReadMaskPng(mask_path);
-    bool any_foreground = false;
-    for (const uint8_t value : mask.pixels) any_foreground |= value != 0;
-    PINA_INPUT_CHECK(any_foreground,
-                     mask_path,
-                     ": the mask is empty (no nonzero pixel marks the person)");
-  }
+  if (!mask_path.empty()) mask = ReadMaskPng(mask_path);
+  // Sizes are checked first: a wrong-size mask is an error even when empty.
   BackProjectedDepth result =
       BackProjectDepth(depth,
                        mask_path.empty() ? nullptr : &mask,
                        camera,
                        conversion,
                        depth_path);
-  PINA_INPUT_CHECK(!result.points.empty(),
-                   depth_path,
-                   ": no valid depth ",
-                   mask_path.empty() ? "" : "inside the mask ",
-                   "in [",
-                   conversion.min_depth,
-                   ", ",
-                   conversion.max_depth,
-                   "] m (depth_scale ",
-                   conversion.depth_scale,
-                   " m per unit)");
+  if (result.points.empty()) {
+    if (!mask_path.empty() && result.num_mask_pixels == 0) {
+      result.empty_cause = EmptyFrameCause::kEmptyMask;
+      result.empty_reason = StrCat(
+          mask_path, ": the mask is empty (no nonzero pixel marks the person)");
+    } else {
+      result.empty_cause = EmptyFrameCause::kNoValidDepth;
+      result.empty_reason = StrCat(depth_path,
+                                   ": no valid depth ",
+                                   mask_path.empty() ? "" : "inside the mask ",
+                                   "in [",
+                                   conversion.min_depth,
+                                   ", ",
+                                   conversion.max_depth,
+                                   "] m (depth_scale ",
+                                   conversion.depth_scale,
+                                   " m per unit)");
+    }
+    PINA_INPUT_CHECK(empty_frames == EmptyFramePolicy::kKeep,
+                     result.empty_reason);
+  }
   if (mask_image != nullptr) *mask_image = std::move(mask);
   return result;
 }

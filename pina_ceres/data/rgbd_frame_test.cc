@@ -100,6 +100,82 @@ TEST(RgbdFrame, EmptyMaskAndEmptyFrameNameTheFile) {
       << range_message;
 }
 
+TEST(RgbdFrame, EmptyFramesCanBeKeptWithTheirCause) {
+  const std::string dir = MakeTestDir();
+  const CameraIntrinsics camera = TestCamera();
+  Image<uint16_t> depth(camera.width, camera.height);
+  for (uint16_t& value : depth.pixels) value = 1500;
+  WriteDepthPng(JoinPath(dir, "depth.png"), depth);
+  WriteDepthPng(JoinPath(dir, "zero_depth.png"),
+                Image<uint16_t>(camera.width, camera.height));
+  WritePng(JoinPath(dir, "empty_mask.png"),
+           Image<uint8_t>(camera.width, camera.height));
+  Image<uint8_t> mask(camera.width, camera.height);
+  mask.at(2, 3) = 255;
+  WritePng(JoinPath(dir, "mask.png"), mask);
+
+  // Each kept frame carries the message kThrow throws.
+  const auto expect_kept = [&](const std::string& depth_name,
+                               const std::string& mask_name,
+                               EmptyFrameCause cause,
+                               const std::string& reason_part) {
+    const std::string depth_path = JoinPath(dir, depth_name);
+    const std::string mask_path =
+        mask_name.empty() ? "" : JoinPath(dir, mask_name);
+    Image<uint8_t> mask_read;
+    const BackProjectedDepth kept = LoadRgbdPoints(
+        depth_path, mask_path, camera, {}, &mask_read, EmptyFramePolicy::kKeep);
+    EXPECT_TRUE(kept.points.empty());
+    EXPECT_EQ(kept.empty_cause, cause) << depth_name;
+    EXPECT_NE(kept.empty_reason.find(reason_part), std::string::npos)
+        << kept.empty_reason;
+    EXPECT_EQ(InputErrorMessage(
+                  [&] { LoadRgbdPoints(depth_path, mask_path, camera, {}); }),
+              kept.empty_reason);
+    EXPECT_EQ(mask_read.width, mask_name.empty() ? 0 : camera.width);
+  };
+  expect_kept("depth.png",
+              "empty_mask.png",
+              EmptyFrameCause::kEmptyMask,
+              JoinPath(dir, "empty_mask.png") + ": the mask is empty");
+  expect_kept("zero_depth.png",
+              "empty_mask.png",
+              EmptyFrameCause::kEmptyMask,
+              JoinPath(dir, "empty_mask.png") + ": the mask is empty");
+  expect_kept(
+      "zero_depth.png",
+      "mask.png",
+      EmptyFrameCause::kNoValidDepth,
+      JoinPath(dir, "zero_depth.png") + ": no valid depth inside the mask");
+  expect_kept("zero_depth.png",
+              "",
+              EmptyFrameCause::kNoValidDepth,
+              JoinPath(dir, "zero_depth.png") + ": no valid depth in [");
+
+  // A frame with points has no cause.
+  const BackProjectedDepth full = LoadRgbdPoints(JoinPath(dir, "depth.png"),
+                                                 JoinPath(dir, "mask.png"),
+                                                 camera,
+                                                 {},
+                                                 nullptr,
+                                                 EmptyFramePolicy::kKeep);
+  EXPECT_EQ(full.points.size(), 1u);
+  EXPECT_EQ(full.empty_cause, EmptyFrameCause::kNone);
+  EXPECT_TRUE(full.empty_reason.empty());
+
+  // A wrong-size mask stays an error, empty or not.
+  WritePng(JoinPath(dir, "small_mask.png"), Image<uint8_t>(5, 5));
+  EXPECT_NE(InputErrorMessage([&] {
+              LoadRgbdPoints(JoinPath(dir, "depth.png"),
+                             JoinPath(dir, "small_mask.png"),
+                             camera,
+                             {},
+                             nullptr,
+                             EmptyFramePolicy::kKeep);
+            }).find("mask is 5x5"),
+            std::string::npos);
+}
+
 TEST(RgbdFrame, RejectsEightBitDepthAndSizeMismatch) {
   const std::string dir = MakeTestDir();
   const CameraIntrinsics camera = TestCamera();

@@ -240,6 +240,39 @@ TEST(Sequence, EmptyMaskNamesTheMask) {
                   "mask/000001.png: the mask is empty");
 }
 
+TEST(Sequence, EmptyFramesCanBeKeptWithoutPoints) {
+  const std::string dir = MakeTestDir();
+  const SequenceOptions options = MakeSequence(dir, 3);
+  // Frame 1 as a recording may have it: all-zero depth and mask.
+  WriteDepthPng(JoinPath(dir, "depth/000001.png"),
+                Image<uint16_t>(kWidth, kHeight));
+  WritePng(JoinPath(dir, "mask/000001.png"), Image<uint8_t>(kWidth, kHeight));
+  const Sequence sequence = OpenSequence(options);
+  const std::vector<PreparedFrame> prepared =
+      PrepareFrames(sequence, {}, EmptyFramePolicy::kKeep);
+  ASSERT_EQ(prepared.size(), 3u);
+  for (int f : {0, 2}) {
+    EXPECT_TRUE(prepared[f].usable());
+    EXPECT_TRUE(prepared[f].skip_reason.empty());
+    EXPECT_EQ(prepared[f].stats.raw_points, kWidth / 2 * kHeight);
+    EXPECT_EQ(prepared[f].normals.size(), prepared[f].points.size());
+  }
+  EXPECT_FALSE(prepared[1].usable());
+  EXPECT_EQ(prepared[1].frame_index, 1);
+  EXPECT_TRUE(prepared[1].normals.empty());
+  EXPECT_CONTAINS(prepared[1].skip_reason,
+                  JoinPath(dir, "mask/000001.png") + ": the mask is empty");
+  // The default stays an error naming the mask.
+  EXPECT_CONTAINS(InputErrorMessage([&] { PrepareFrames(sequence); }),
+                  "mask/000001.png: the mask is empty");
+  // Wrong image sizes stay errors naming the file.
+  WriteDepthPng(JoinPath(dir, "depth/000002.png"), Image<uint16_t>(20, 10));
+  EXPECT_CONTAINS(InputErrorMessage([&] {
+                    PrepareFrames(sequence, {}, EmptyFramePolicy::kKeep);
+                  }),
+                  "depth/000002.png: depth image is 20x10");
+}
+
 TEST(Sequence, EmptyFrameRange) {
   const std::string dir = MakeTestDir();
   SequenceOptions options = MakeSequence(dir, 3);
