@@ -1,5 +1,6 @@
 #include "pina_ceres/init/keypoints.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -19,13 +20,114 @@ const std::array<const char*, kNumBody25Keypoints> kBody25Names = {
     "left_small_toe", "left_heel",     "right_big_toe",  "right_small_toe",
     "right_heel"};
 
-Keypoints2d ReadOpenPoseKeypoints(const std::string& path) {
+namespace {
+
+constexpr int kNumCocoKeypoints = 18;
+// The BODY_25 index of each COCO-18 keypoint (BODY_25 is COCO-18 with the mid
+// hip inserted at 8 and six foot keypoints appended).
+constexpr std::array<int, kNumCocoKeypoints> kCocoToBody25 = {
+    0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18};
+constexpr int kMidHip = 8, kRightHip = 9, kLeftHip = 12;
+
+double ReadNumber(const cv::FileNode& node,
+                  const std::string& path,
+                  const std::string& where) {
+  PINA_INPUT_CHECK(
+      node.isReal() || node.isInt(), path, ": ", where, " is not a number");
+  const double value = static_cast<double>(node);
+  PINA_INPUT_CHECK(std::isfinite(value), path, ": ", where, " is not finite");
+  return value;
+}
+
+// One person's pose_keypoints_2d (any accepted layout) in BODY_25 order.
+Keypoints2d ReadPerson(const cv::FileNode& values, const std::string& path) {
+  const int count = static_cast<int>(values.size());
+  const bool nested = count > 0 && values[0].isSeq();
+  const bool body25 =
+      nested ? count == kNumBody25Keypoints : count == 3 * kNumBody25Keypoints;
+  const bool coco =
+      nested ? count == kNumCocoKeypoints : count == 3 * kNumCocoKeypoints;
+  PINA_INPUT_CHECK(body25 || coco,
+                   path,
+                   ": pose_keypoints_2d has ",
+                   count,
+                   " entries; expected 75 numbers or 25 [x, y, c] triples "
+                   "(BODY_25), or 54 numbers or 18 triples (COCO)");
+  Keypoints2d keypoints;
+  for (auto& pixel : keypoints.pixel) pixel.setZero();
+  const int num_keypoints = body25 ? kNumBody25Keypoints : kNumCocoKeypoints;
+  for (int k = 0; k < num_keypoints; ++k) {
+    double xyc[3];
+    if (nested) {
+      const cv::FileNode triple = values[k];
+      PINA_INPUT_CHECK(triple.isSeq() && triple.size() == 3,
+                       path,
+                       ": pose_keypoints_2d[",
+                       k,
+                       "] is not an [x, y, c] triple");
+      for (int i = 0; i < 3; ++i) {
+        xyc[i] = ReadNumber(
+            triple[i], path, StrCat("pose_keypoints_2d[", k, "][", i, "]"));
+      }
+    } else {
+      for (int i = 0; i < 3; ++i) {
+        xyc[i] = ReadNumber(values[3 * k + i],
+                            path,
+                            StrCat("pose_keypoints_2d[", 3 * k + i, "]"));
+      }
+    }
+    const int target = body25 ? k : kCocoToBody25[k];
+    PINA_INPUT_CHECK(xyc[2] >= 0 && xyc[2] <= 1,
+                     path,
+                     ": confidence of ",
+                     kBody25Names[target],
+                     " is ",
+                     xyc[2],
+                     " but expected [0, 1]");
+    keypoints.pixel[target] = Eigen::Vector2d(xyc[0], xyc[1]);
+    keypoints.confidence[target] = xyc[2];
+  }
+  if (coco) {
+    const double right = keypoints.confidence[kRightHip];
+    const double left = keypoints.confidence[kLeftHip];
+    if (right >= kConfidentKeypoint && left >= kConfidentKeypoint) {
+      keypoints.pixel[kMidHip] =
+          0.5 * (keypoints.pixel[kRightHip] + keypoints.pixel[kLeftHip]);
+      keypoints.confidence[kMidHip] = std::min(right, left);
+    }
+  }
+  return keypoints;
+}
+
+// Keypoints of confidence >= kConfidentKeypoint whose nearest pixel is inside
+// the mask.
+int ConfidentKeypointsInside(const Keypoints2d& keypoints,
+                             const Image<uint8_t>& mask) {
+  int count = 0;
+  for (int k = 0; k < kNumBody25Keypoints; ++k) {
+    if (keypoints.confidence[k] < kConfidentKeypoint) continue;
+    const double u = std::round(keypoints.pixel[k].x());
+    const double v = std::round(keypoints.pixel[k].y());
+    if (u < 0 || v < 0 || u >= mask.width || v >= mask.height) continue;
+    count += mask.at(static_cast<int>(u), static_cast<int>(v)) != 0;
+  }
+  return count;
+}
+
+}  // namespace
+
+Keypoints2d ReadOpenPoseKeypoints(const std::string& path,
+                                  const Image<uint8_t>* person_mask) {
   RequireFile(path, "keypoints file");
   cv::FileStorage storage;
   try {
     storage.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_JSON);
   } catch (const cv::Exception& error) {
-    throw InputError(StrCat(path, ": not a valid JSON file (", error.msg, ")"));
+    // OpenCV's message spans lines; errors are one line.
+    std::string reason = error.msg;
+    std::replace(reason.begin(), reason.end(), '\n', ' ');
+    while (!reason.empty() && reason.back() == ' ') reason.pop_back();
+    throw InputError(StrCat(path, ": not a valid JSON file (", reason, ")"));
   }
   PINA_INPUT_CHECK(storage.isOpened(), path, ": cannot be read as JSON");
   Keypoints2d result;
@@ -34,48 +136,25 @@ Keypoints2d ReadOpenPoseKeypoints(const std::string& path) {
   PINA_INPUT_CHECK(!people.empty() && people.isSeq(),
                    path,
                    ": expected an array 'people' (OpenPose JSON)");
-  double best_score = -1;
+  bool found = false;
+  int best_inside = 0;
+  double best_score = 0;
   for (const cv::FileNode& person : people) {
     const cv::FileNode values = person["pose_keypoints_2d"];
     PINA_INPUT_CHECK(values.isSeq(),
                      path,
                      ": a person without an array 'pose_keypoints_2d'");
-    PINA_INPUT_CHECK(values.size() == 3 * kNumBody25Keypoints,
-                     path,
-                     ": pose_keypoints_2d has ",
-                     values.size(),
-                     " values but expected 75 (BODY_25: x, y, confidence per "
-                     "keypoint)");
-    Keypoints2d keypoints;
+    const Keypoints2d keypoints = ReadPerson(values, path);
     double score = 0;
-    for (int k = 0; k < kNumBody25Keypoints; ++k) {
-      double xyc[3];
-      for (int i = 0; i < 3; ++i) {
-        const cv::FileNode value = values[3 * k + i];
-        PINA_INPUT_CHECK(value.isReal() || value.isInt(),
-                         path,
-                         ": pose_keypoints_2d[",
-                         3 * k + i,
-                         "] is not a number");
-        xyc[i] = static_cast<double>(value);
-        PINA_INPUT_CHECK(std::isfinite(xyc[i]),
-                         path,
-                         ": pose_keypoints_2d[",
-                         3 * k + i,
-                         "] is not finite");
-      }
-      PINA_INPUT_CHECK(xyc[2] >= 0 && xyc[2] <= 1,
-                       path,
-                       ": confidence of ",
-                       kBody25Names[k],
-                       " is ",
-                       xyc[2],
-                       " but expected [0, 1]");
-      keypoints.pixel[k] = Eigen::Vector2d(xyc[0], xyc[1]);
-      keypoints.confidence[k] = xyc[2];
-      score += xyc[2];
-    }
-    if (score > best_score) {
+    for (double confidence : keypoints.confidence) score += confidence;
+    const int inside = person_mask != nullptr
+                           ? ConfidentKeypointsInside(keypoints, *person_mask)
+                           : 0;
+    if (person_mask != nullptr && inside == 0) continue;
+    if (!found || inside > best_inside ||
+        (inside == best_inside && score > best_score)) {
+      found = true;
+      best_inside = inside;
       best_score = score;
       result = keypoints;
     }

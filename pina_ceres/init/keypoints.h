@@ -1,5 +1,6 @@
-// 2D keypoints for pose initialisation: reading OpenPose BODY_25 JSON files
-// and the mapping from the body model to the 25 BODY_25 keypoints.
+// 2D keypoints for pose initialisation: reading OpenPose JSON files (BODY_25,
+// or COCO-18 mapped to BODY_25) and the mapping from the body model to the 25
+// BODY_25 keypoints.
 //
 // BODY_25 order: 0 nose, 1 neck, 2 right shoulder, 3 right elbow, 4 right
 // wrist, 5 left shoulder, 6 left elbow, 7 left wrist, 8 mid hip, 9 right hip,
@@ -35,6 +36,7 @@
 #include <vector>
 
 #include "pina_ceres/body/body_model.h"
+#include "pina_ceres/io/image_io.h"
 
 namespace pina {
 
@@ -46,11 +48,31 @@ struct Keypoints2d {
   std::array<double, kNumBody25Keypoints> confidence{};  // 0 = not detected.
 };
 
-// Reads an OpenPose JSON file ({"people": [{"pose_keypoints_2d": [x, y, c, ...
-// 75 values]}, ...]}). Several people: the one with the largest summed
-// confidence. No people: all confidences 0. Throws InputError naming the file
-// for a missing or malformed file or a pose_keypoints_2d of the wrong length.
-Keypoints2d ReadOpenPoseKeypoints(const std::string& path);
+// A keypoint counts as detected for choosing among several people from this
+// confidence on (BodyFitOptions::min_keypoint_confidence's default).
+inline constexpr double kConfidentKeypoint = 0.1;
+
+// Reads an OpenPose JSON file: {"people": [{"pose_keypoints_2d": [...]}, ...]}
+// where pose_keypoints_2d is one of
+//   * BODY_25: 75 numbers x, y, c, ... (OpenPose's own layout) or 25 nested
+//     [x, y, c] triples;
+//   * COCO-18 (OpenPose's COCO model and other detectors): 54 numbers or 18
+//     triples, in COCO's order (nose, neck, right shoulder, elbow, wrist,
+//     left shoulder, elbow, wrist, right hip, knee, ankle, left hip, knee,
+//     ankle, right eye, left eye, right ear, left ear), mapped to BODY_25: the
+//     mid hip is the mean of the two hips when both have a confidence of at
+//     least kConfidentKeypoint (confidence: the smaller one), else missing;
+//     the six foot keypoints are missing (confidence 0).
+// Pixels are of the depth image, confidences in [0, 1].
+// Several people: with `person_mask` (the frame's mask, nonzero = the person),
+// the one with the most keypoints of confidence >= kConfidentKeypoint inside
+// the mask (at the nearest pixel), ties broken by the larger summed
+// confidence; nobody with a keypoint inside the mask gives all confidences 0
+// (a detection of someone else must not pull the body). Without a mask: the
+// largest summed confidence. No people: all confidences 0. Throws InputError
+// naming the file for a missing or malformed file or an unknown layout.
+Keypoints2d ReadOpenPoseKeypoints(const std::string& path,
+                                  const Image<uint8_t>* person_mask = nullptr);
 
 // OpenPose's file name for an image: <dir>/<image stem>_keypoints.json.
 std::string OpenPoseKeypointsPath(const std::string& keypoints_dir,

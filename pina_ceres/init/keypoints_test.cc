@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -25,6 +26,17 @@ std::string Keypoints(double x0, double confidence, int count = 75) {
     const double value =
         i % 3 == 0 ? x0 + k : (i % 3 == 1 ? 100.0 + 2 * k : confidence);
     values += (i > 0 ? "," : "") + std::to_string(value);
+  }
+  return values;
+}
+
+// The same values as Keypoints() as nested [x, y, c] triples.
+std::string NestedKeypoints(double x0, double confidence, int count = 25) {
+  std::string values;
+  for (int k = 0; k < count; ++k) {
+    values += (k > 0 ? ",[" : "[") + std::to_string(x0 + k) + "," +
+              std::to_string(100.0 + 2 * k) + "," + std::to_string(confidence) +
+              "]";
   }
   return values;
 }
@@ -63,24 +75,170 @@ TEST(ReadOpenPoseKeypoints, ReadsTheMostConfidentPerson) {
   for (double c : nobody.confidence) EXPECT_EQ(c, 0.0);
 }
 
+TEST(ReadOpenPoseKeypoints, NestedTriplesReadEqualToFlatValues) {
+  const std::string dir = MakeTestDir();
+  const Keypoints2d flat = ReadOpenPoseKeypoints(
+      WriteJson(dir, "flat.json", Person(Keypoints(10, 0.7))));
+  const Keypoints2d nested = ReadOpenPoseKeypoints(
+      WriteJson(dir, "nested.json", Person(NestedKeypoints(10, 0.7))));
+  for (int k = 0; k < kNumBody25Keypoints; ++k) {
+    EXPECT_EQ(nested.pixel[k], flat.pixel[k]) << kBody25Names[k];
+    EXPECT_EQ(nested.confidence[k], flat.confidence[k]) << kBody25Names[k];
+  }
+  EXPECT_NEAR(nested.pixel[24].x(), 34.0, 1e-9);
+  EXPECT_NEAR(nested.pixel[24].y(), 148.0, 1e-9);
+  EXPECT_NEAR(nested.confidence[24], 0.7, 1e-9);
+}
+
+// COCO-18 keypoint k at x = 10 + k, y = 100 + 2k; the hips' confidences given.
+std::string CocoKeypoints(bool nested,
+                          double right_hip_confidence,
+                          double left_hip_confidence) {
+  std::string values;
+  for (int k = 0; k < 18; ++k) {
+    const double confidence =
+        k == 8 ? right_hip_confidence
+               : (k == 11 ? left_hip_confidence : 0.5 + 0.01 * k);
+    const std::string triple = std::to_string(10.0 + k) + "," +
+                               std::to_string(100.0 + 2 * k) + "," +
+                               std::to_string(confidence);
+    values += (k > 0 ? "," : "") + (nested ? "[" + triple + "]" : triple);
+  }
+  return values;
+}
+
+TEST(ReadOpenPoseKeypoints, CocoEighteenIsMappedToBody25) {
+  const std::string dir = MakeTestDir();
+  // BODY_25 index of each COCO keypoint, written out by name.
+  const std::array<const char*, 18> coco_names = {"nose",
+                                                  "neck",
+                                                  "right_shoulder",
+                                                  "right_elbow",
+                                                  "right_wrist",
+                                                  "left_shoulder",
+                                                  "left_elbow",
+                                                  "left_wrist",
+                                                  "right_hip",
+                                                  "right_knee",
+                                                  "right_ankle",
+                                                  "left_hip",
+                                                  "left_knee",
+                                                  "left_ankle",
+                                                  "right_eye",
+                                                  "left_eye",
+                                                  "right_ear",
+                                                  "left_ear"};
+  for (const bool nested : {false, true}) {
+    const Keypoints2d keypoints = ReadOpenPoseKeypoints(
+        WriteJson(dir, "coco.json", Person(CocoKeypoints(nested, 0.8, 0.6))));
+    for (int c = 0; c < 18; ++c) {
+      int k = 0;
+      while (std::string(kBody25Names[k]) != coco_names[c]) ++k;
+      EXPECT_EQ(keypoints.pixel[k], Eigen::Vector2d(10.0 + c, 100.0 + 2 * c))
+          << coco_names[c];
+      if (c != 8 && c != 11) {
+        EXPECT_NEAR(keypoints.confidence[k], 0.5 + 0.01 * c, 1e-9);
+      }
+    }
+    // Mid hip: the mean of the hips (COCO 8 and 11), the smaller confidence.
+    EXPECT_EQ(keypoints.pixel[8], Eigen::Vector2d(19.5, 119.0));
+    EXPECT_NEAR(keypoints.confidence[8], 0.6, 1e-9);
+    for (int k = 19; k < kNumBody25Keypoints; ++k) {
+      EXPECT_EQ(keypoints.confidence[k], 0.0) << kBody25Names[k];
+    }
+  }
+  // A hip below kConfidentKeypoint: no mid hip.
+  const Keypoints2d one_hip = ReadOpenPoseKeypoints(
+      WriteJson(dir, "one_hip.json", Person(CocoKeypoints(false, 0.8, 0.05))));
+  EXPECT_EQ(one_hip.confidence[8], 0.0);
+  EXPECT_NEAR(one_hip.confidence[9], 0.8, 1e-9);
+  EXPECT_NEAR(one_hip.confidence[12], 0.05, 1e-9);
+}
+
+TEST(ReadOpenPoseKeypoints, WithAMaskReadsThePersonInsideIt) {
+  const std::string dir = MakeTestDir();
+  // Keypoint k of Keypoints(x0, c) is at (x0 + k, 100 + 2k). The mask covers
+  // x in [40, 80): person A (x0 = 10, keypoints x 10..34) is outside it,
+  // person B (x0 = 45, x 45..69) inside, person C (x0 = 30, x 30..54) half
+  // inside.
+  Image<uint8_t> mask(200, 200);
+  for (int v = 0; v < 200; ++v) {
+    for (int u = 40; u < 80; ++u) mask.at(u, v) = 255;
+  }
+  const std::string path =
+      WriteJson(dir,
+                "000001_keypoints.json",
+                Person(Keypoints(10, 0.95)) + "," + Person(Keypoints(45, 0.3)) +
+                    "," + Person(Keypoints(30, 0.9)));
+  // Without the mask: the most confident (A, then C).
+  EXPECT_NEAR(ReadOpenPoseKeypoints(path).pixel[0].x(), 10.0, 1e-9);
+  const Keypoints2d inside = ReadOpenPoseKeypoints(path, &mask);
+  EXPECT_NEAR(inside.pixel[0].x(), 45.0, 1e-9);
+  EXPECT_NEAR(inside.confidence[0], 0.3, 1e-9);
+
+  // Keypoints below kConfidentKeypoint do not count: B at 0.05 has none, so
+  // C (half inside) is taken.
+  const std::string faint_path =
+      WriteJson(dir,
+                "faint.json",
+                Person(Keypoints(45, 0.05)) + "," + Person(Keypoints(30, 0.9)));
+  EXPECT_NEAR(
+      ReadOpenPoseKeypoints(faint_path, &mask).pixel[0].x(), 30.0, 1e-9);
+
+  // Equal counts inside: the larger summed confidence.
+  const std::string tie_path =
+      WriteJson(dir,
+                "tie.json",
+                Person(Keypoints(45, 0.4)) + "," + Person(Keypoints(46, 0.6)));
+  EXPECT_NEAR(ReadOpenPoseKeypoints(tie_path, &mask).pixel[0].x(), 46.0, 1e-9);
+
+  // Nobody inside the mask: no keypoints rather than someone else's.
+  Image<uint8_t> far_mask(200, 200);
+  far_mask.at(150, 20) = 255;
+  const Keypoints2d nobody = ReadOpenPoseKeypoints(path, &far_mask);
+  for (double c : nobody.confidence) EXPECT_EQ(c, 0.0);
+}
+
 TEST(ReadOpenPoseKeypoints, BadFilesAreInputErrorsNamingTheFile) {
   const std::string dir = MakeTestDir();
   const std::string short_path =
-      WriteJson(dir, "short.json", Person(Keypoints(10, 0.5, 74)));
+      WriteJson(dir, "short.json", Person(Keypoints(10, 0.5, 72)));
   const std::string message =
       InputErrorMessage([&] { ReadOpenPoseKeypoints(short_path); });
   EXPECT_NE(message.find(short_path), std::string::npos) << message;
-  EXPECT_NE(message.find("has 74 values but expected 75"), std::string::npos)
+  EXPECT_NE(message.find("pose_keypoints_2d has 72 entries; expected 75 "
+                         "numbers or 25 [x, y, c] triples (BODY_25)"),
+            std::string::npos)
       << message;
+  EXPECT_NE(message.find("18 triples (COCO)"), std::string::npos) << message;
+  const std::string triples_path =
+      WriteJson(dir, "triples.json", Person(NestedKeypoints(10, 0.5, 24)));
+  EXPECT_NE(InputErrorMessage([&] {
+              ReadOpenPoseKeypoints(triples_path);
+            }).find("pose_keypoints_2d has 24 entries; expected"),
+            std::string::npos);
+  // A nested layout whose entries are not all triples.
+  const std::string mixed_path =
+      WriteJson(dir,
+                "mixed.json",
+                Person(NestedKeypoints(10, 0.5, 3) + ",[1, 2]," +
+                       NestedKeypoints(10, 0.5, 21)));
+  EXPECT_NE(InputErrorMessage([&] {
+              ReadOpenPoseKeypoints(mixed_path);
+            }).find("pose_keypoints_2d[3] is not an [x, y, c] triple"),
+            std::string::npos);
   const std::string missing = JoinPath(dir, "missing.json");
   EXPECT_NE(
       InputErrorMessage([&] { ReadOpenPoseKeypoints(missing); }).find(missing),
       std::string::npos);
   const std::string garbage = JoinPath(dir, "garbage.json");
   std::ofstream(garbage) << "{\"people\": [ {\"pose_keypoints_2d\": [1, 2";
-  EXPECT_NE(
-      InputErrorMessage([&] { ReadOpenPoseKeypoints(garbage); }).find(garbage),
-      std::string::npos);
+  const std::string garbage_message =
+      InputErrorMessage([&] { ReadOpenPoseKeypoints(garbage); });
+  EXPECT_NE(garbage_message.find(garbage + ": not a valid JSON file"),
+            std::string::npos)
+      << garbage_message;
+  EXPECT_EQ(garbage_message.find('\n'), std::string::npos) << garbage_message;
   const std::string confidence_path =
       WriteJson(dir, "confidence.json", Person(Keypoints(10, 1.5)));
   EXPECT_NE(InputErrorMessage([&] {
