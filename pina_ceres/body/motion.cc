@@ -140,8 +140,9 @@ PoseVector MotionPose(const std::string& name, double phase) {
     // A deep overhead squat: thighs just above horizontal (hips 85 degrees),
     // knees bent 110 degrees, the shins leaning 25 degrees forward and the
     // ankles flexed by as much, so the feet stay flat on the floor; the
-    // torso leans 30 degrees forward and the arms point up past the head,
-    // tilted back against the lean.
+    // spine bends 30 degrees forward and the arms, raised in a V 15 degrees
+    // from vertical, swing back by as much, so they keep pointing up past the
+    // head.
     SetLeg(
         kLeftHip, kLeftKnee, 85 * kDegree * bump, 110 * kDegree * bump, &pose);
     SetLeg(kRightHip,
@@ -154,9 +155,9 @@ PoseVector MotionPose(const std::string& name, double phase) {
     SetJoint(kSpine1, Eigen::Vector3d(20 * kDegree * bump, 0, 0), &pose);
     SetJoint(kSpine2, Eigen::Vector3d(10 * kDegree * bump, 0, 0), &pose);
     SetArms(-75 * kDegree,
-            -30 * kDegree * bump,
+            30 * kDegree * bump,
             -75 * kDegree,
-            -30 * kDegree * bump,
+            30 * kDegree * bump,
             &pose);
     SetJoint(kLeftElbow, Eigen::Vector3d(0, 10 * kDegree, 0), &pose);
     SetJoint(kRightElbow, Eigen::Vector3d(0, -10 * kDegree, 0), &pose);

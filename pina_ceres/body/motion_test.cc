@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <utility>
 
 #include "pina_ceres/body/body_model.h"
 #include "pina_ceres/body/default_body.h"
@@ -98,7 +99,8 @@ double Degrees(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 
 constexpr int kLeftHip = 1, kLeftKnee = 4, kLeftAnkle = 7, kRightHip = 2,
               kRightKnee = 5, kRightAnkle = 8, kHead = 15, kLeftElbow = 18,
-              kLeftWrist = 20, kRightWrist = 21, kLeftShoulder = 16;
+              kLeftWrist = 20, kRightWrist = 21, kLeftShoulder = 16,
+              kRightShoulder = 17;
 
 TEST(Motion, SquatArmsUpIsADeepSquatWithFeetOnTheFloorAndArmsOverhead) {
   const PoseSequence squat = MakeProceduralMotion("squat_arms_up", 12, 0.0);
@@ -118,10 +120,17 @@ TEST(Motion, SquatArmsUpIsADeepSquatWithFeetOnTheFloorAndArmsOverhead) {
     for (int ankle : {kLeftAnkle, kRightAnkle}) {
       EXPECT_LT((joints[ankle] - rest[ankle]).norm(), 0.01);
     }
-    // Both wrists above the top of the head, elbows above the shoulders.
+    // Arms overhead: both wrists 15 cm above the top of the head, the arms
+    // within 25 degrees of vertical, the elbows above the shoulders.
     const double head_top = HeadTopY(pose, translation);
-    for (int wrist : {kLeftWrist, kRightWrist}) {
-      EXPECT_GT(joints[wrist].y(), head_top) << wrist;
+    for (const auto& [shoulder, wrist] :
+         {std::pair{kLeftShoulder, kLeftWrist},
+          std::pair{kRightShoulder, kRightWrist}}) {
+      EXPECT_GT(joints[wrist].y(), head_top + 0.15) << wrist;
+      EXPECT_LT(
+          Degrees(joints[wrist] - joints[shoulder], Eigen::Vector3d::UnitY()),
+          25)
+          << wrist;
     }
     EXPECT_GT(joints[kLeftElbow].y(), joints[kLeftShoulder].y() + 0.1);
     deepest_drop = std::max(deepest_drop, rest[0].y() - joints[0].y());
