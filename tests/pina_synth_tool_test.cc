@@ -1,7 +1,8 @@
 // pina_synth end to end: a tiny sequence (two frames of the naked default body,
 // 96 x 80, clean depth) written in the input layout every tool reads, with and
-// without the ground-truth meshes, and bad flags that must fail with one line
-// on stderr and no sequence.
+// without the ground-truth meshes, a tiny pose-initialisation scenario (every
+// scenario flag at once), and bad flags that must fail with one line on stderr
+// and no sequence.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -13,10 +14,12 @@
 #include <string>
 #include <vector>
 
+#include "pina_ceres/body/body_model.h"
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/data/sequence.h"
 #include "pina_ceres/geometry/triangle_mesh.h"
 #include "pina_ceres/io/image_io.h"
+#include "pina_ceres/io/npz.h"
 #include "pina_ceres/util/file.h"
 #include "tests/test_util.h"
 
@@ -205,6 +208,63 @@ TEST(SynthTool, WritesNoGroundTruthWhenNotAsked) {
   EXPECT_FALSE(fs::exists(JoinPath(out, "gt")));
 }
 
+// The pose-initialisation scenario flags together: a random shape with other
+// bone lengths in the dress, squatting in front of a close camera, one frame
+// without the person.
+const char kScenarioRun[] =
+    "--output_dir=out --num_frames=3 --image_width=96 --image_height=80 "
+    "--subject=dress --subject_voxel_size=0.04 --motion=squat_arms_up "
+    "--random_betas=2.5 --shape_seed=3 --leg_scale=1.1 --arm_scale=0.92 "
+    "--torso_scale=1.05 --camera_distance=1.0 --camera_height=0.3 "
+    "--empty_frames=1 --noise=clean --write_gt_meshes=false "
+    "--write_gt_joints";
+
+TEST(SynthTool, WritesAPoseInitScenario) {
+  const std::string root = MakeTestDir();
+  const ToolRun result = RunSynth(root, kScenarioRun);
+  ASSERT_EQ(result.exit_status, 0) << result.err;
+  const std::string out = JoinPath(root, "out");
+  // The empty frame has no person, the others do.
+  for (const std::string& name : {"000000.png", "000001.png", "000002.png"}) {
+    const Image<uint16_t> depth = ReadDepthPng(JoinPath(out, "depth/" + name));
+    int person = 0;
+    for (uint16_t d : depth.pixels) person += d > 0;
+    if (name == "000001.png") {
+      EXPECT_EQ(person, 0);
+    } else {
+      // Close up, the upper body fills much of the image.
+      EXPECT_GT(person, kWidth * kHeight / 8) << name;
+    }
+  }
+  // The random betas are the documented draw, written as the true shape.
+  const PoseSequence truth = ReadPoseSequence(JoinPath(out, "gt_poses.npz"));
+  ASSERT_EQ(truth.num_frames(), 3);
+  ASSERT_EQ(truth.betas.size(), 10);
+  EXPECT_LE(truth.betas.cwiseAbs().maxCoeff(), 2.5);
+  EXPECT_GT(truth.betas.cwiseAbs().maxCoeff(), 0.5);
+  // The scaled body: a valid model whose legs are 10 % longer.
+  const BodyModel body = ReadBodyModel(JoinPath(out, "gt/body.npz"));
+  const BodyModel original = LoadBodyModelOrDefault("");
+  const RestJoints scaled_joints = ComputeRestJoints(body, truth.betas);
+  const RestJoints joints = ComputeRestJoints(original, truth.betas);
+  EXPECT_NEAR((scaled_joints.row(4) - scaled_joints.row(1)).norm() /
+                  (joints.row(4) - joints.row(1)).norm(),
+              1.1,
+              0.02);
+  // Joints in view: the head in, the knees out (close camera); nothing in
+  // the empty frame.
+  const NpzArchive in_view = ReadNpz(JoinPath(out, "gt/joints_in_view.npz"));
+  const NpyArray& visible = in_view.at("in_view");
+  ASSERT_EQ(visible.shape, std::vector<int64_t>({3, 24}));
+  for (int frame : {0, 2}) {
+    EXPECT_EQ(visible.values[frame * 24 + 15], 1) << frame;  // Head.
+    EXPECT_EQ(visible.values[frame * 24 + 4], 0) << frame;   // Knees.
+    EXPECT_EQ(visible.values[frame * 24 + 5], 0) << frame;
+  }
+  for (int j = 0; j < 24; ++j) EXPECT_EQ(visible.values[24 + j], 0);
+  EXPECT_FALSE(fs::exists(JoinPath(out, "gt/train")));
+}
+
 void ExpectOneLineErrorAndNoSequence(const std::string& root,
                                      const std::string& bad_flag,
                                      const std::string& expected) {
@@ -243,6 +303,18 @@ TEST(SynthTool, BadFlagsFailWithOneLine) {
       "--image_width and --image_height must be positive");
   ExpectOneLineErrorAndNoSequence(
       root, "--num_frames=0", "--num_frames must be positive");
+  ExpectOneLineErrorAndNoSequence(
+      root,
+      "--empty_frames=2",
+      "--empty_frames: frame 2 is not in the sequence (0 to 1)");
+  ExpectOneLineErrorAndNoSequence(
+      root, "--empty_frames=1,x", "--empty_frames: 'x' is not a frame index");
+  ExpectOneLineErrorAndNoSequence(
+      root, "--leg_scale=3", "--leg_scale must be in [0.5, 2], got 3");
+  ExpectOneLineErrorAndNoSequence(
+      root,
+      "--betas=1 --random_betas=2",
+      "--betas and --random_betas exclude each other");
 }
 
 }  // namespace

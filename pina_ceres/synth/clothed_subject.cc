@@ -25,6 +25,8 @@ constexpr int kPelvis = 0;
 constexpr int kLeftHip = 1;
 constexpr int kRightHip = 2;
 constexpr int kSpine1 = 3;
+constexpr int kLeftAnkle = 7;
+constexpr int kRightAnkle = 8;
 constexpr int kNeck = 12;
 constexpr int kHead = 15;
 // Lower-body bones: vertices mostly skinned to them are candidates for the
@@ -102,7 +104,42 @@ struct ConeShell {
     return std::max(
         {std::abs(radial) - 0.5 * thickness, hem - p.y(), p.y() - top_y});
   }
+
+  // The inner edge of the hem at `angle` (about +y, from +x towards +z, as
+  // in Distance): the innermost, lowest point of the shell there.
+  Vector3d InnerHemPoint(double angle) const {
+    constexpr double kExponent = 3.0;
+    const Vector2d direction(std::cos(angle), std::sin(angle));
+    const double boundary =
+        1.0 /
+        std::pow(
+            std::pow(std::abs(direction.x()) / hem_radii.x(), kExponent) +
+                std::pow(std::abs(direction.y()) / hem_radii.y(), kExponent),
+            1.0 / kExponent);
+    const Vector2d q = center + (boundary - 0.5 * thickness) * direction;
+    return Vector3d(
+        q.x(), hem_y + hem_wave * std::sin(5.0 * angle + wave_phase), q.y());
+  }
 };
+
+// Grows the hem radii of `shell` until the inner edge of its hem is at least
+// `clearance` from `body` all around (sampled every 2 degrees).
+void GrowHemToClear(const MeshDistanceField& body,
+                    double clearance,
+                    ConeShell* shell) {
+  constexpr int kSamples = 180;
+  for (int iteration = 0; iteration < 50; ++iteration) {
+    double nearest = 1e9;
+    for (int k = 0; k < kSamples; ++k) {
+      const double angle = 2.0 * M_PI * k / kSamples;
+      nearest = std::min(
+          nearest, body.ClosestPoint(shell->InnerHemPoint(angle)).distance);
+    }
+    if (nearest >= clearance) return;
+    shell->hem_radii += Vector2d::Constant(clearance - nearest + 0.002);
+  }
+  LOG(FATAL) << "the hem does not clear the body";
+}
 
 Vector3d JointPosition(const CanonicalSkeleton& skeleton, int joint) {
   const Eigen::Matrix<double, 3, 4>& transform =
@@ -141,7 +178,7 @@ double HipFlexion(const PoseVector& pose, int hip) {
 
 const std::vector<std::string>& ClothedSubjectNames() {
   static const std::vector<std::string> names = {
-      "naked", "tight", "skirt", "jacket_hood"};
+      "naked", "tight", "skirt", "jacket_hood", "dress"};
   return names;
 }
 
@@ -160,6 +197,12 @@ ClothedSubjectOptions ClothedSubjectPreset(const std::string& name) {
   } else if (name == "jacket_hood") {
     options.garment = GarmentType::kJacketHood;
     options.layer_thickness = 0.012;
+  } else if (name == "dress") {
+    options.garment = GarmentType::kDress;
+    options.layer_thickness = 0.008;
+    // A long dress swings less than the thighs (with the full swing a
+    // stepping thigh would push through the back of it).
+    options.hem_swing = 0.6;
   } else {
     std::string names;
     for (const std::string& known : ClothedSubjectNames()) names += " " + known;
@@ -205,12 +248,20 @@ void ClothedSubject::BuildMesh() {
 
   const bool skirt = options_.garment == GarmentType::kSkirt;
   const bool jacket = options_.garment == GarmentType::kJacketHood;
+  const bool dress = options_.garment == GarmentType::kDress;
+  const MeshDistanceField body_distance(canonical_body_);
   ConeShell shell;
-  if (skirt || jacket) {
+  if (skirt || jacket || dress) {
     shell.center = center;
     if (skirt) {
       shell.top_y = pelvis.y() + 0.10;
       shell.hem_y = hips.y() - 0.75 * (hips.y() - knees.y());
+      shell.thickness = 0.016;
+    } else if (dress) {
+      const Vector3d ankles = 0.5 * (JointPosition(skeleton_, kLeftAnkle) +
+                                     JointPosition(skeleton_, kRightAnkle));
+      shell.top_y = JointPosition(skeleton_, kSpine1).y() + 0.03;
+      shell.hem_y = knees.y() - 0.35 * (knees.y() - ankles.y());
       shell.thickness = 0.016;
     } else {
       shell.top_y = JointPosition(skeleton_, kSpine1).y() + 0.03;
@@ -220,15 +271,26 @@ void ClothedSubject::BuildMesh() {
     // A shell thinner than about 1.6 lattice spacings would be extracted
     // with holes (no sample inside it).
     shell.thickness = std::max(shell.thickness, 1.6 * options_.voxel_size);
+    // The dress's shell slants by up to about 30 degrees, which makes it
+    // thinner across than along the horizontal.
+    if (dress) {
+      shell.thickness = std::max(shell.thickness, 2.0 * options_.voxel_size);
+    }
     // The top sits inside the body (the union hides it); the hem clears the
     // legs by `clearance` at the hem height.
     shell.top_radii =
         0.8 * SlabExtents(canonical_body_, shell.top_y, 0.02, center);
-    const double clearance = skirt ? 0.06 + 0.05 * loose : 0.03 + 0.04 * loose;
+    const double clearance = skirt   ? 0.06 + 0.05 * loose
+                             : dress ? 0.08 + 0.05 * loose
+                                     : 0.03 + 0.04 * loose;
     shell.hem_radii = SlabExtents(canonical_body_, shell.hem_y, 0.04, center) +
                       Vector2d::Constant(clearance + 0.5 * shell.thickness);
-    shell.hem_wave = (skirt ? 0.015 : 0.006) * loose;
+    shell.hem_wave = (skirt ? 0.015 : dress ? 0.02 : 0.006) * loose;
     shell.wave_phase = phase(random);
+    // The dress's hem is below the knees, where the spread legs of the
+    // canonical pose slant outwards: the clearance is measured from the
+    // body, not from the slab's extents.
+    if (dress) GrowHemToClear(body_distance, clearance, &shell);
     geometry_.has_hem = true;
     geometry_.hem_top_y = shell.top_y;
     geometry_.hem_y = shell.hem_y;
@@ -253,11 +315,10 @@ void ClothedSubject::BuildMesh() {
           canonical_body_, neck.y() + 0.05, 0.01, Vector2d(neck.x(), neck.z()))
           .minCoeff();
 
-  const MeshDistanceField body_distance(canonical_body_);
   const double layer = options_.layer_thickness;
   const auto field = [&](const Vector3d& p) {
     double d = body_distance.SignedDistance(p) - layer;
-    if (skirt || jacket) d = SmoothMin(d, shell.Distance(p), 0.01);
+    if (skirt || jacket || dress) d = SmoothMin(d, shell.Distance(p), 0.01);
     if (jacket) {
       // Collar: a torus around the neck; hood: a flattened ellipsoid lying on
       // the upper back behind the collar.
@@ -284,7 +345,7 @@ void ClothedSubject::BuildMesh() {
           (head_radii + Vector3d(hair_volume, hair_volume, hair_volume)) * bump;
       double hair_distance =
           EllipsoidDistance(p, head_center + Vector3d(0, 0.012, -0.018), radii);
-      if (skirt) {
+      if (skirt || dress) {
         // Longer hair falling on the neck.
         hair_distance =
             SmoothMin(hair_distance,

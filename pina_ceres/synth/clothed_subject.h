@@ -5,25 +5,26 @@
 // Construction, in the canonical space of the avatar (the shaped body in the
 // Da-pose, deform/canonical_skeleton.h): the clothed subject is the implicit
 // surface
-//   min(body SDF - layer_thickness, skirt, jacket hem, collar, hood, hair)
-// where every garment is an approximate signed distance (skirt and jacket hem:
-// open truncated elliptical cone shells attached above the hips; collar: a
-// torus around the neck; hood: a flattened ellipsoid lying on the upper back;
-// hair: a bumpy ellipsoid around the head), extracted as ONE closed mesh with
-// marching tetrahedra (geometry/iso_surface.h). Posing: clothing near the body
-// (the layer, hair, collar, hood, the top of a skirt) is attached to its
-// nearest body point: it keeps its offset in the frame of that body triangle
-// as the posed body moves, so the body stays inside it however the body's
-// skinning deforms. The parts of a skirt or jacket hem away from the body use
-// linear blend skinning instead (weights of the nearest canonical body point
-// blended towards the pelvis, so that the garment does not tear between the
-// legs, smoothed over the mesh); the two blend smoothly in between. On top
-// come pose-dependent displacements, so that explaining it needs a
+//   min(body SDF - layer_thickness, skirt, dress, jacket hem, collar, hood,
+//       hair)
+// where every garment is an approximate signed distance (skirt, dress and
+// jacket hem: open truncated elliptical cone shells attached above the hips;
+// collar: a torus around the neck; hood: a flattened ellipsoid lying on the
+// upper back; hair: a bumpy ellipsoid around the head), extracted as ONE closed
+// mesh with marching tetrahedra (geometry/iso_surface.h). Posing: clothing near
+// the body (the layer, hair, collar, hood, the top of a skirt) is attached to
+// its nearest body point: it keeps its offset in the frame of that body
+// triangle as the posed body moves, so the body stays inside it however the
+// body's skinning deforms. The parts of a skirt, dress or jacket hem away from
+// the body use linear blend skinning instead (weights of the nearest canonical
+// body point blended towards the pelvis, so that the garment does not tear
+// between the legs, smoothed over the mesh); the two blend smoothly in between.
+// On top come pose-dependent displacements, so that explaining it needs a
 // pose-conditioned shape:
-//   - hem swing: skirt and jacket-hem vertices away from the body are rotated
-//     about the waist's left-right axis by s * flexion, where flexion is the
-//     forward angle of the nearer thigh (blended smoothly across the front)
-//     and s grows from 0 at the top of the shell to 1 at the hem;
+//   - hem swing: skirt, dress and jacket-hem vertices away from the body are
+//     rotated about the waist's left-right axis by s * flexion, where flexion
+//     is the forward angle of the nearer thigh (blended smoothly across the
+//     front) and s grows from 0 at the top of the shell to 1 at the hem;
 //   - wrinkles: near elbows and knees, an outward normal displacement
 //     A * (bend / 90 deg) * (1 + sin(2 pi u / wavelength + phase)) / 2, with u
 //     the position along the bone and bend the joint's rotation angle.
@@ -46,12 +47,14 @@ enum class GarmentType {
   kTight,       // A thin uniform layer.
   kSkirt,       // Layer + flared skirt + hair volume.
   kJacketHood,  // Thicker layer + wide jacket hem + collar and hood + hair.
+  kDress,       // Layer + a wide dress flaring from the waist to below the
+                // knees, clear of the legs + long hair.
 };
 
 struct ClothedSubjectOptions {
   GarmentType garment = GarmentType::kSkirt;
-  // Scales the garments' distance from the body (skirt and hem flare, hood and
-  // collar size, wrinkle amplitude); 1 is the preset's design.
+  // Scales the garments' distance from the body (skirt, dress and hem flare,
+  // hood and collar size, wrinkle amplitude); 1 is the preset's design.
   double looseness = 1.0;
   // Uniform clothing layer over the whole body (metres).
   double layer_thickness = 0.006;
@@ -72,15 +75,25 @@ struct ClothedSubjectOptions {
   double wrinkle_wavelength = 0.045;  // Metres along the bone.
 };
 
-// Presets: "naked", "tight", "skirt", "jacket_hood" (ClothedSubjectNames()).
-// Throws InputError for another name.
+// Presets: "naked", "tight", "skirt", "jacket_hood", "dress"
+// (ClothedSubjectNames()). Throws InputError for another name.
+//   dress: an 8 mm layer and a wide, long dress: a cone shell from 3 cm above
+//   spine1 (the waist) to 35 % of the way from the knees to the ankles
+//   (mid-calf), whose hem radii are grown until the inner rim of the wavy hem
+//   is at least 8 + 5 * looseness cm (13 cm at the default looseness) from
+//   the canonical (Da-pose) body all around, measured against the body mesh;
+//   long hair as for the skirt. Posing as for the skirt (pelvis-blended
+//   skinning away from the legs), the hem swinging with 60 % of the nearer
+//   thigh's flexion: walking legs stay inside the dress, but in a deep squat
+//   the thighs pass through it (the swing is a rotation, the dress does not
+//   drape over them).
 ClothedSubjectOptions ClothedSubjectPreset(const std::string& name);
 const std::vector<std::string>& ClothedSubjectNames();
 
 // The garment geometry the subject was built with (canonical space), for
 // tests and reports.
 struct GarmentGeometry {
-  bool has_hem = false;  // Skirt or jacket hem.
+  bool has_hem = false;  // Skirt, dress or jacket hem.
   double hem_top_y = 0;  // Where the shell starts (inside the body).
   double hem_y = 0;      // Lower edge of the shell.
   Eigen::Vector2d hem_center = Eigen::Vector2d::Zero();  // (x, z).

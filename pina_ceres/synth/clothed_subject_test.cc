@@ -4,11 +4,13 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <iostream>
 #include <map>
 #include <memory>
 
 #include "pina_ceres/body/default_body.h"
 #include "pina_ceres/body/motion.h"
+#include "pina_ceres/geometry/depth_renderer.h"
 #include "pina_ceres/geometry/mesh_distance.h"
 #include "pina_ceres/util/error.h"
 
@@ -178,6 +180,141 @@ TEST(ClothedSubject, SkirtHemClearsTheLegsAndSwingsWithTheHips) {
   }
 }
 
+// The dress at a coarse lattice (about a second to build).
+const ClothedSubject& CoarseDress() {
+  static const ClothedSubject dress = [] {
+    ClothedSubjectOptions options = ClothedSubjectPreset("dress");
+    options.voxel_size = 0.03;
+    return ClothedSubject(Body(), Eigen::VectorXd(), options);
+  }();
+  return dress;
+}
+
+Eigen::Vector3d CanonicalJoint(const ClothedSubject& subject, int joint) {
+  const Eigen::Matrix<double, 3, 4>& transform =
+      subject.skeleton().canonical_transforms()[joint];
+  return transform.leftCols<3>() *
+             subject.skeleton().rest_joints().row(joint).transpose() +
+         transform.col(3);
+}
+
+TEST(ClothedSubject, DressReachesBelowTheKneesAndItsHemClearsTheLegs) {
+  const ClothedSubject& dress = CoarseDress();
+  const TriangleMesh& mesh = dress.canonical_mesh();
+  EXPECT_TRUE(IsClosedOrientedManifold(mesh));
+  const GarmentGeometry& geometry = dress.garment_geometry();
+  ASSERT_TRUE(geometry.has_hem);
+  // Below the knees: 35 % of the way to the ankles in the canonical pose.
+  const double knees_y =
+      0.5 * (CanonicalJoint(dress, 4).y() + CanonicalJoint(dress, 5).y());
+  EXPECT_LT(geometry.hem_y, knees_y - 0.1);
+
+  // The hem ring: in each of 36 sectors about the dress's axis, the dress
+  // vertices (more than 3 cm from the body, so not the legs' own layer) in
+  // the lowest 3 cm of the hem. Every sector has some, and all are at least
+  // 12 cm from the body's surface (the legs: nothing else is that low).
+  const MeshDistanceField body(dress.canonical_body());
+  constexpr int kSectors = 36;
+  std::vector<int> per_sector(kSectors, 0);
+  double nearest = 1e9;
+  for (const Eigen::Vector3d& p : mesh.vertices) {
+    if (p.y() > geometry.hem_y + 0.03) continue;
+    const double distance = body.ClosestPoint(p).distance;
+    if (distance < 0.03) continue;
+    nearest = std::min(nearest, distance);
+    const double angle = std::atan2(p.z() - geometry.hem_center.y(),
+                                    p.x() - geometry.hem_center.x());
+    ++per_sector[std::min(
+        kSectors - 1,
+        static_cast<int>((angle + M_PI) / (2 * M_PI) * kSectors))];
+  }
+  for (int sector = 0; sector < kSectors; ++sector) {
+    EXPECT_GT(per_sector[sector], 0) << "sector " << sector;
+  }
+  EXPECT_GE(nearest, 0.12);
+  std::cout << "dress hem: nearest leg surface " << 100 * nearest << " cm\n";
+
+  // Standing (zero pose), the hem hangs below the knees too.
+  const BodyPoser& poser = dress.poser();
+  BoneTransforms<double> bones;
+  poser.PoseVertices(PoseVector::Zero(), Eigen::Vector3d::Zero(), &bones);
+  const double standing_knee_y =
+      (bones[4] * poser.rest_joints().row(4).transpose().homogeneous()).y();
+  const TriangleMesh standing =
+      dress.PosedMesh(PoseVector::Zero(), Eigen::Vector3d::Zero());
+  double hem_bottom = 1e9;
+  for (int v = 0; v < standing.num_vertices(); ++v) {
+    if (body.ClosestPoint(mesh.vertices[v]).distance > 0.03) {
+      hem_bottom = std::min(hem_bottom, standing.vertices[v].y());
+    }
+  }
+  EXPECT_LT(hem_bottom, standing_knee_y - 0.05);
+}
+
+TEST(ClothedSubject, WalkingLegsStayInsideTheDressWhichDoesNotTear) {
+  const ClothedSubject& dress = CoarseDress();
+  const TriangleMesh& mesh = dress.canonical_mesh();
+  const BodyPoser& poser = dress.poser();
+  const BodyModel& model = poser.model();
+  // Dress vertices: away from the body below the top of the shell.
+  const MeshDistanceField body(dress.canonical_body());
+  std::vector<bool> garment(mesh.num_vertices());
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    garment[v] = mesh.vertices[v].y() < dress.garment_geometry().hem_top_y &&
+                 body.ClosestPoint(mesh.vertices[v]).distance > 0.03;
+  }
+  const PoseSequence walk = MakeProceduralMotion("walk", 8);
+  const CameraIntrinsics camera{160, 160, 120, 120, 79.5, 79.5};
+  for (int frame = 0; frame < 8; ++frame) {
+    SCOPED_TRACE(frame);
+    const TriangleMesh posed =
+        dress.PosedMesh(walk.poses[frame], walk.translations[frame]);
+    // No tear: the dress's edges stretch at most 3.5 times (the hem
+    // shears where the two thighs' swings meet at the front and back;
+    // torn cloth between the legs would stretch by the stride, over 20
+    // times).
+    double stretch = 0;
+    for (const Eigen::Vector3i& face : mesh.faces) {
+      for (int k = 0; k < 3; ++k) {
+        const int a = face[k], b = face[(k + 1) % 3];
+        if (!garment[a] || !garment[b]) continue;
+        const double rest = (mesh.vertices[a] - mesh.vertices[b]).norm();
+        if (rest < 0.01) continue;  // Marching-tetrahedra slivers.
+        stretch = std::max(
+            stretch, (posed.vertices[a] - posed.vertices[b]).norm() / rest);
+      }
+    }
+    EXPECT_LT(stretch, 3.5);
+    // The thighs stay hidden under the dress from the front, back and
+    // sides: none of their vertices is (within 2 cm) the first surface a
+    // camera ray meets.
+    const TriangleMesh legs =
+        poser.PosedMesh(walk.poses[frame], walk.translations[frame]);
+    int seen = 0;
+    for (int view = 0; view < 4; ++view) {
+      const Eigen::AngleAxisd yaw(view * M_PI / 2, Eigen::Vector3d::UnitY());
+      Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
+      world_from_cam.linear() =
+          yaw.toRotationMatrix() * Eigen::Vector3d(1, -1, -1).asDiagonal();
+      world_from_cam.translation() = yaw * Eigen::Vector3d(0, -0.4, 3.0);
+      const Eigen::Isometry3d cam_from_world = world_from_cam.inverse();
+      const DepthRender render = RenderDepth(posed, camera, cam_from_world);
+      for (int v = 0; v < legs.num_vertices(); ++v) {
+        if (model.skinning_weights(v, 1) + model.skinning_weights(v, 2) < 0.5)
+          continue;  // Not a thigh.
+        const Eigen::Vector3d point = cam_from_world * legs.vertices[v];
+        const Eigen::Vector2d pixel = camera.Project(point);
+        const int x = static_cast<int>(std::lround(pixel.x()));
+        const int y = static_cast<int>(std::lround(pixel.y()));
+        if (x < 0 || y < 0 || x >= camera.width || y >= camera.height) continue;
+        const float depth = render.depth_at(x, y);
+        if (depth > 0 && point.z() < depth + 0.02) ++seen;
+      }
+    }
+    EXPECT_EQ(seen, 0);
+  }
+}
+
 TEST(ClothedSubject, BentElbowsAndKneesWrinkle) {
   const ClothedSubject& subject = Subject("tight");
   PoseVector bent = subject.skeleton().canonical_pose();
@@ -198,6 +335,8 @@ TEST(ClothedSubject, BentElbowsAndKneesWrinkle) {
 
 TEST(ClothedSubject, UnknownPresetIsAnInputError) {
   EXPECT_THROW(ClothedSubjectPreset("tuxedo"), InputError);
+  EXPECT_EQ(ClothedSubjectNames().back(), "dress");
+  EXPECT_EQ(ClothedSubjectPreset("dress").garment, GarmentType::kDress);
 }
 
 TEST(ClothedSubject, ManifoldCheckRejectsOpenAndFlippedMeshes) {

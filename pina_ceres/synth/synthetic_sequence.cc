@@ -2,6 +2,7 @@
 
 #include <glog/logging.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <random>
@@ -9,6 +10,7 @@
 #include "pina_ceres/geometry/depth_renderer.h"
 #include "pina_ceres/geometry/triangle_mesh.h"
 #include "pina_ceres/io/image_io.h"
+#include "pina_ceres/io/npz.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
 #include "pina_ceres/util/parallel.h"
@@ -65,7 +67,109 @@ void CheckSyntheticSequenceOptions(const SyntheticSequenceOptions& options) {
       options.pose_noise_correlation);
 }
 
+// gt/joints_in_view.npz: in_view (N, 24) uint8 and joints (N, 24, 3).
+void WriteJointsInView(
+    const std::string& path,
+    const std::vector<std::array<bool, kNumJoints>>& in_view,
+    const std::vector<std::array<Eigen::Vector3d, kNumJoints>>& joints) {
+  const int64_t num_frames = static_cast<int64_t>(in_view.size());
+  NpzArchive arrays;
+  NpyArray& visible = arrays["in_view"];
+  visible.dtype = "|u1";
+  visible.shape = {num_frames, kNumJoints};
+  NpyArray& positions = arrays["joints"];
+  positions.shape = {num_frames, kNumJoints, 3};
+  for (int64_t frame = 0; frame < num_frames; ++frame) {
+    for (int j = 0; j < kNumJoints; ++j) {
+      visible.values.push_back(in_view[frame][j] ? 1.0 : 0.0);
+      for (int k = 0; k < 3; ++k)
+        positions.values.push_back(joints[frame][j][k]);
+    }
+  }
+  WriteNpz(path, arrays);
+}
+
+// seq.flags' description of the options beyond the original ones (empty when
+// none is used, so the original sequences keep their exact files).
+std::string ExtraDescription(const SyntheticSequenceOptions& options) {
+  std::string text;
+  const BodyProportions& proportions = options.proportions;
+  if (!proportions.IsIdentity()) {
+    text += StrCat(", body proportions (legs ",
+                   proportions.leg_scale,
+                   ", arms ",
+                   proportions.arm_scale,
+                   ", torso ",
+                   proportions.torso_scale,
+                   ", head ",
+                   proportions.head_scale,
+                   "; the true body is gt/body.npz)");
+  }
+  if (!options.empty_frames.empty()) {
+    text += ", frames without the person:";
+    for (int frame : options.empty_frames) text += StrCat(" ", frame);
+  }
+  return text;
+}
+
+void WriteSequence(const ClothedSubject& subject,
+                   const SyntheticSequenceOptions& options,
+                   const std::string& output_dir,
+                   const BodyModel* body_to_write);
+
 }  // namespace
+
+std::vector<std::array<Eigen::Vector3d, kNumJoints>> PosedJointPositions(
+    const BodyPoser& poser, const PoseSequence& sequence) {
+  std::vector<std::array<Eigen::Vector3d, kNumJoints>> positions(
+      sequence.num_frames());
+  for (int frame = 0; frame < sequence.num_frames(); ++frame) {
+    BoneTransforms<double> bones;
+    ComputeBoneTransforms(poser.model().parents,
+                          poser.rest_joints(),
+                          sequence.poses[frame].data(),
+                          sequence.translations[frame].data(),
+                          &bones);
+    for (int j = 0; j < kNumJoints; ++j) {
+      positions[frame][j] =
+          bones[j].leftCols<3>() * poser.rest_joints().row(j).transpose() +
+          bones[j].col(3);
+    }
+  }
+  return positions;
+}
+
+std::vector<std::array<bool, kNumJoints>> JointsInView(
+    const BodyPoser& poser,
+    const PoseSequence& sequence,
+    const CameraIntrinsics& camera,
+    const Eigen::Isometry3d& cam_from_world) {
+  const std::vector<std::array<Eigen::Vector3d, kNumJoints>> positions =
+      PosedJointPositions(poser, sequence);
+  std::vector<std::array<bool, kNumJoints>> in_view(positions.size());
+  for (size_t frame = 0; frame < positions.size(); ++frame) {
+    for (int j = 0; j < kNumJoints; ++j) {
+      const Eigen::Vector3d point = cam_from_world * positions[frame][j];
+      bool inside = point.z() > 0.05;
+      if (inside) {
+        const Eigen::Vector2d pixel = camera.Project(point);
+        inside = pixel.x() >= -0.5 && pixel.x() < camera.width - 0.5 &&
+                 pixel.y() >= -0.5 && pixel.y() < camera.height - 0.5;
+      }
+      in_view[frame][j] = inside;
+    }
+  }
+  return in_view;
+}
+
+std::vector<std::array<bool, kNumJoints>> JointsInView(
+    const BodyModel& body,
+    const PoseSequence& sequence,
+    const CameraIntrinsics& camera,
+    const Eigen::Isometry3d& cam_from_world) {
+  const BodyPoser poser(body, sequence.betas);
+  return JointsInView(poser, sequence, camera, cam_from_world);
+}
 
 Eigen::Isometry3d SyntheticCamFromWorld(
     const SyntheticSequenceOptions& options) {
@@ -126,13 +230,28 @@ void WriteSyntheticSequence(const BodyModel& body,
                    " values but the body model has ",
                    body.num_betas(),
                    " shape coefficients");
-  const ClothedSubject subject(body, options.betas, options.subject);
-  WriteSyntheticSequence(subject, options, output_dir);
+  if (options.proportions.IsIdentity()) {
+    const ClothedSubject subject(body, options.betas, options.subject);
+    WriteSequence(subject, options, output_dir, nullptr);
+    return;
+  }
+  const BodyModel scaled = ScaleBodyProportions(body, options.proportions);
+  const ClothedSubject subject(scaled, options.betas, options.subject);
+  WriteSequence(subject, options, output_dir, &scaled);
 }
 
 void WriteSyntheticSequence(const ClothedSubject& subject,
                             const SyntheticSequenceOptions& options,
                             const std::string& output_dir) {
+  WriteSequence(subject, options, output_dir, nullptr);
+}
+
+namespace {
+
+void WriteSequence(const ClothedSubject& subject,
+                   const SyntheticSequenceOptions& options,
+                   const std::string& output_dir,
+                   const BodyModel* body_to_write) {
   CheckSyntheticSequenceOptions(options);
   const bool from_file = options.poses.num_frames() > 0;
   PoseSequence truth =
@@ -147,6 +266,17 @@ void WriteSyntheticSequence(const ClothedSubject& subject,
     test_poses = MakeProceduralMotion(
         options.test_motion, options.num_test_frames, options.turn_degrees);
     test_poses.betas = options.betas;
+  }
+  const int num_frames = truth.num_frames();
+  std::vector<bool> empty(num_frames, false);
+  for (int frame : options.empty_frames) {
+    PINA_INPUT_CHECK(frame >= 0 && frame < num_frames,
+                     "empty frame ",
+                     frame,
+                     " is not a frame of the sequence (0 to ",
+                     num_frames - 1,
+                     ")");
+    empty[frame] = true;
   }
   const PoseSequence initial = PerturbPoses(truth,
                                             options.pose_noise_degrees,
@@ -168,10 +298,22 @@ void WriteSyntheticSequence(const ClothedSubject& subject,
 
   // Frames are independent: render them in parallel, each with its own noise
   // stream.
-  const int num_frames = truth.num_frames();
   ParallelFor(0, num_frames, [&](int64_t frame) {
     const TriangleMesh mesh =
         subject.PosedMesh(truth.poses[frame], truth.translations[frame]);
+    if (empty[frame]) {
+      // Nobody in view: no depth, no mask.
+      WriteDepthPng(
+          JoinPath(depth_dir, FrameFileName(frame, ".png")),
+          Image<uint16_t>(options.camera.width, options.camera.height));
+      WritePng(JoinPath(mask_dir, FrameFileName(frame, ".png")),
+               Image<uint8_t>(options.camera.width, options.camera.height));
+      if (options.write_gt_meshes) {
+        WriteMesh(JoinPath(gt_dir, "train/" + FrameFileName(frame, ".ply")),
+                  mesh);
+      }
+      return;
+    }
     const DepthRender render =
         RenderDepth(mesh, options.camera, cam_from_world);
     const SensorFrame sensed = ApplySensorNoise(
@@ -200,6 +342,21 @@ void WriteSyntheticSequence(const ClothedSubject& subject,
     CreateDirectories(gt_dir);
     WritePoseSequence(JoinPath(gt_dir, "test_poses.npz"), test_poses);
   }
+  if (options.write_gt_meshes || options.write_gt_joints) {
+    CreateDirectories(gt_dir);
+    std::vector<std::array<bool, kNumJoints>> in_view =
+        JointsInView(subject.poser(), truth, options.camera, cam_from_world);
+    for (int frame = 0; frame < num_frames; ++frame) {
+      if (empty[frame]) in_view[frame].fill(false);
+    }
+    WriteJointsInView(JoinPath(gt_dir, "joints_in_view.npz"),
+                      in_view,
+                      PosedJointPositions(subject.poser(), truth));
+  }
+  if (body_to_write != nullptr) {
+    CreateDirectories(gt_dir);
+    WriteBodyModel(JoinPath(gt_dir, "body.npz"), *body_to_write);
+  }
 
   WriteTextFile(JoinPath(output_dir, "intrinsics.json"),
                 IntrinsicsJson(options.camera));
@@ -224,6 +381,7 @@ void WriteSyntheticSequence(const ClothedSubject& subject,
                             options.num_test_frames,
                             " frames in gt/test)")
                    : std::string(),
+          ExtraDescription(options),
           ".\n",
           "# Relative paths resolve against this file's folder.\n",
           "--depth_dir=depth\n--mask_dir=mask\n--intrinsics=intrinsics.json\n",
@@ -234,5 +392,7 @@ void WriteSyntheticSequence(const ClothedSubject& subject,
           "--init_poses=init_poses.npz\n"));
   LOG(INFO) << "wrote " << num_frames << " frames to " << output_dir;
 }
+
+}  // namespace
 
 }  // namespace pina

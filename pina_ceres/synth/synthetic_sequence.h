@@ -14,6 +14,16 @@
 //                      coordinates, numbered like depth/)
 //   gt/test/NNNNNN.ply   the clothed mesh in the frames of the unseen test
 //                      motion, and gt/test_poses.npz its poses
+//   gt/joints_in_view.npz  per frame and joint: in_view (N, 24) uint8, 1 where
+//                      the true joint projects inside the image (in front of
+//                      the camera; self-occlusion not considered; 0 in empty
+//                      frames), and joints (N, 24, 3) the true joint
+//                      positions in world coordinates (with the meshes, or
+//                      alone with write_gt_joints)
+//   gt/body.npz        only with body proportions: the scaled body model
+//                      (SMPL layout, WriteBodyModel). The true body is then
+//                      this model with gt_poses.npz's betas, not the input
+//                      model: compute true joints (e.g. for MPJPE) from it.
 //   seq.flags          --depth_dir, --mask_dir, --intrinsics, --depth_scale,
 //                      --init_poses, ...
 #ifndef PINA_CERES_SYNTH_SYNTHETIC_SEQUENCE_H_
@@ -21,12 +31,15 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "pina_ceres/body/body_model.h"
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/geometry/camera.h"
+#include "pina_ceres/synth/body_proportions.h"
 #include "pina_ceres/synth/clothed_subject.h"
 #include "pina_ceres/synth/sensor_noise.h"
 
@@ -50,6 +63,10 @@ struct SyntheticSequenceOptions {
   double turn_degrees =
       90.0;               // Total rotation of the body about the vertical axis.
   Eigen::VectorXd betas;  // Shape of the subject (empty = mean shape).
+  // Other bone lengths: the subject is built on
+  // ScaleBodyProportions(body, proportions) (written to gt/body.npz) when
+  // they are not the identity.
+  BodyProportions proportions;
   // The clothed subject (ClothedSubjectPreset) and its preset name (for
   // seq.flags' comment).
   std::string subject_name = "skirt";
@@ -61,8 +78,15 @@ struct SyntheticSequenceOptions {
   CameraIntrinsics camera = kAzureKinectNfovBinned;
   double camera_distance =
       2.5;  // Metres from the camera to the body's vertical axis.
-  double camera_height =
-      -0.3;  // World y of the camera centre (pelvis is near -0.22).
+  // World y of the camera centre (pelvis is near -0.22, the shoulders near
+  // 0.24, the top of the head near 0.55 for the default body); the camera
+  // looks horizontally. A close camera, camera_distance = 1 with the Azure
+  // Kinect NFOV's 60 degrees of height (640 x 576 or 320 x 288), measured
+  // with JointsInView over a full turn of turn_in_place: camera_height = 0.3
+  // sees the head, torso and pelvis joint, never the hips, knees or ankles;
+  // camera_height = 0.1 cuts the image at the thighs (hips in view, knees
+  // not). A 640 x 480 image is 20 degrees less tall: 0.2 keeps the hips out.
+  double camera_height = -0.3;
   // Depth artefacts and quantisation (noise.depth_scale metres per unit).
   std::string noise_name = "kinect";
   SensorNoiseOptions noise = SensorNoisePreset("kinect");
@@ -82,6 +106,13 @@ struct SyntheticSequenceOptions {
   int num_test_frames = 0;
   // Write gt/ meshes (off for tiny samples).
   bool write_gt_meshes = true;
+  // Write gt/joints_in_view.npz even without the meshes (it always comes with
+  // them).
+  bool write_gt_joints = false;
+  // Frames (indices into the sequence) rendered without the person: all-zero
+  // depth and mask, as if the person had left the view. Their poses, initial
+  // poses and ground-truth meshes are written as for any frame.
+  std::vector<int> empty_frames;
   uint64_t seed = 1;
 };
 
@@ -89,6 +120,28 @@ struct SyntheticSequenceOptions {
 // 0).
 Eigen::Isometry3d SyntheticCamFromWorld(
     const SyntheticSequenceOptions& options);
+
+// World positions of the 24 joints in every frame of `sequence` posed on
+// `poser`'s body (its shape; sequence.betas are ignored).
+std::vector<std::array<Eigen::Vector3d, kNumJoints>> PosedJointPositions(
+    const BodyPoser& poser, const PoseSequence& sequence);
+
+// Per frame and joint: whether the joint projects inside the image of
+// `camera` at `cam_from_world` (pixel centres at integer coordinates, so
+// inside means u in [-0.5, width - 0.5) and v likewise) and lies in front of
+// it (depth > 0.05 m). Self-occlusion is not considered. The body is `body`
+// with sequence.betas.
+std::vector<std::array<bool, kNumJoints>> JointsInView(
+    const BodyModel& body,
+    const PoseSequence& sequence,
+    const CameraIntrinsics& camera,
+    const Eigen::Isometry3d& cam_from_world);
+// The same for the body of `poser`.
+std::vector<std::array<bool, kNumJoints>> JointsInView(
+    const BodyPoser& poser,
+    const PoseSequence& sequence,
+    const CameraIntrinsics& camera,
+    const Eigen::Isometry3d& cam_from_world);
 
 // `sequence` perturbed as SyntheticSequenceOptions describes (deterministic for
 // a seed).
@@ -108,7 +161,8 @@ void WriteSyntheticSequence(const BodyModel& body,
                             const SyntheticSequenceOptions& options,
                             const std::string& output_dir);
 // The same with a subject built beforehand (from `body` and options.betas /
-// options.subject, which are then ignored).
+// options.subject / options.proportions, which are then ignored: gt/body.npz
+// is not written).
 void WriteSyntheticSequence(const ClothedSubject& subject,
                             const SyntheticSequenceOptions& options,
                             const std::string& output_dir);

@@ -4,14 +4,17 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <array>
 #include <cmath>
 #include <filesystem>
+#include <vector>
 
 #include "pina_ceres/body/default_body.h"
 #include "pina_ceres/data/sequence.h"
 #include "pina_ceres/data/sequence_flags.h"
 #include "pina_ceres/geometry/mesh_distance.h"
 #include "pina_ceres/io/image_io.h"
+#include "pina_ceres/io/npz.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
 #include "tests/test_util.h"
@@ -254,6 +257,182 @@ TEST(SyntheticSequence, RendersGivenPoses) {
   EXPECT_EQ(truth.poses[1], options.poses.poses[1]);
   EXPECT_TRUE(std::filesystem::exists(JoinPath(dir, "depth/000001.png")));
   EXPECT_FALSE(std::filesystem::exists(JoinPath(dir, "depth/000002.png")));
+}
+
+constexpr int kPelvis = 0, kLeftHip = 1, kRightHip = 2, kLeftKnee = 4,
+              kRightKnee = 5, kLeftAnkle = 7, kRightAnkle = 8, kNeck = 12,
+              kHead = 15, kLeftShoulder = 16, kRightShoulder = 17;
+
+// For every frame, whether all `joints` are (or are not) in view.
+bool AllFrames(const std::vector<std::array<bool, kNumJoints>>& in_view,
+               const std::vector<int>& joints,
+               bool expected) {
+  for (const std::array<bool, kNumJoints>& frame : in_view) {
+    for (int joint : joints) {
+      if (frame[joint] != expected) return false;
+    }
+  }
+  return true;
+}
+
+TEST(SyntheticSequence, CloseCameraSeesTheUpperBodyOnly) {
+  // A full turn in place in front of a camera 1 m away (Azure Kinect NFOV,
+  // binned: the same field of view as 640 x 576).
+  const PoseSequence turn = MakeProceduralMotion("turn_in_place", 30, 360.0);
+  SyntheticSequenceOptions options;
+  options.camera_distance = 1.0;
+  options.camera_height = 0.3;
+  std::vector<std::array<bool, kNumJoints>> in_view = JointsInView(
+      Body(), turn, options.camera, SyntheticCamFromWorld(options));
+  ASSERT_EQ(in_view.size(), 30u);
+  // At chest height: head, neck, shoulders and pelvis in view in every frame;
+  // hips, knees and ankles in none.
+  EXPECT_TRUE(AllFrames(
+      in_view, {kHead, kNeck, kLeftShoulder, kRightShoulder, kPelvis}, true));
+  EXPECT_TRUE(AllFrames(
+      in_view,
+      {kLeftHip, kRightHip, kLeftKnee, kRightKnee, kLeftAnkle, kRightAnkle},
+      false));
+  // 20 cm lower the image cuts the thighs: hips in, knees out.
+  options.camera_height = 0.1;
+  in_view = JointsInView(
+      Body(), turn, options.camera, SyntheticCamFromWorld(options));
+  EXPECT_TRUE(AllFrames(in_view, {kHead, kLeftHip, kRightHip}, true));
+  EXPECT_TRUE(AllFrames(in_view, {kLeftKnee, kRightKnee}, false));
+  // The default camera (2.5 m) sees every joint of a walk.
+  in_view = JointsInView(Body(),
+                         MakeProceduralMotion("walk", 10, 90.0),
+                         options.camera,
+                         SyntheticCamFromWorld(SyntheticSequenceOptions()));
+  std::vector<int> all(kNumJoints);
+  for (int j = 0; j < kNumJoints; ++j) all[j] = j;
+  EXPECT_TRUE(AllFrames(in_view, all, true));
+}
+
+// A tiny naked sequence: fast to write.
+SyntheticSequenceOptions TinyNakedOptions() {
+  SyntheticSequenceOptions options;
+  options.num_frames = 3;
+  options.subject_name = "naked";
+  options.subject = ClothedSubjectPreset("naked");
+  options.noise = SensorNoisePreset("clean");
+  options.camera = CameraIntrinsics{80, 72, 63.0, 63.0, 39.5, 35.5};
+  options.write_gt_meshes = false;
+  return options;
+}
+
+TEST(SyntheticSequence, EmptyFramesHaveNoPersonAndJointsInViewAreWritten) {
+  SyntheticSequenceOptions options = TinyNakedOptions();
+  options.empty_frames = {1};
+  options.write_gt_joints = true;
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(Body(), options, dir);
+  for (int frame = 0; frame < 3; ++frame) {
+    const std::string name = StrCat("00000", frame, ".png");
+    const Image<uint16_t> depth = ReadDepthPng(JoinPath(dir, "depth/" + name));
+    const Image<uint8_t> mask = ReadMaskPng(JoinPath(dir, "mask/" + name));
+    ASSERT_EQ(depth.width, 80);
+    int person = 0, masked = 0;
+    for (uint16_t d : depth.pixels) person += d > 0;
+    for (uint8_t m : mask.pixels) masked += m > 0;
+    if (frame == 1) {
+      EXPECT_EQ(person, 0);
+      EXPECT_EQ(masked, 0);
+    } else {
+      EXPECT_GT(person, 200) << frame;
+      EXPECT_GT(masked, 200) << frame;
+    }
+  }
+  // The poses of the empty frame are written like any other.
+  EXPECT_EQ(ReadPoseSequence(JoinPath(dir, "gt_poses.npz")).num_frames(), 3);
+  EXPECT_EQ(ReadPoseSequence(JoinPath(dir, "init_poses.npz")).num_frames(), 3);
+  EXPECT_NE(ReadFileToString(JoinPath(dir, "seq.flags"))
+                .find("frames without the person: 1"),
+            std::string::npos);
+  // gt/joints_in_view.npz without the meshes: every joint in view but in the
+  // empty frame, and the joints where the body's kinematics put them.
+  EXPECT_FALSE(std::filesystem::exists(JoinPath(dir, "gt/train")));
+  EXPECT_FALSE(std::filesystem::exists(JoinPath(dir, "gt/body.npz")));
+  const NpzArchive joints = ReadNpz(JoinPath(dir, "gt/joints_in_view.npz"));
+  const NpyArray& in_view = joints.at("in_view");
+  EXPECT_EQ(in_view.dtype, "|u1");
+  ASSERT_EQ(in_view.shape, std::vector<int64_t>({3, kNumJoints}));
+  for (int frame = 0; frame < 3; ++frame) {
+    for (int j = 0; j < kNumJoints; ++j) {
+      EXPECT_EQ(in_view.values[frame * kNumJoints + j], frame == 1 ? 0 : 1);
+    }
+  }
+  const NpyArray& positions = joints.at("joints");
+  ASSERT_EQ(positions.shape, std::vector<int64_t>({3, kNumJoints, 3}));
+  const std::vector<std::array<Eigen::Vector3d, kNumJoints>> expected =
+      PosedJointPositions(BodyPoser(Body(), Eigen::VectorXd()),
+                          MakeProceduralMotion("walk", 3, 90.0));
+  for (int frame = 0; frame < 3; ++frame) {
+    for (int j = 0; j < kNumJoints; ++j) {
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_NEAR(positions.values[(frame * kNumJoints + j) * 3 + k],
+                    expected[frame][j][k],
+                    1e-12);
+      }
+    }
+  }
+  // The head of a walking body is higher than its pelvis.
+  EXPECT_GT(expected[0][kHead].y(), expected[0][kPelvis].y() + 0.4);
+
+  options.empty_frames = {3};  // Not a frame.
+  const std::string bad_dir = JoinPath(MakeTestDir(), "out");
+  EXPECT_THROW(WriteSyntheticSequence(Body(), options, bad_dir), InputError);
+  EXPECT_FALSE(std::filesystem::exists(bad_dir));
+}
+
+TEST(SyntheticSequence, ScaledBodyIsTheGroundTruthAndIsWritten) {
+  SyntheticSequenceOptions options = TinyNakedOptions();
+  options.num_frames = 2;
+  options.camera = kSmallCamera;
+  options.betas = RandomBetas(10, 2.5, 4);
+  options.proportions.leg_scale = 1.1;
+  options.proportions.arm_scale = 0.92;
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(Body(), options, dir);
+  const BodyModel truth_body = ReadBodyModel(JoinPath(dir, "gt/body.npz"));
+  const PoseSequence truth = ReadPoseSequence(JoinPath(dir, "gt_poses.npz"));
+  EXPECT_EQ(truth.betas, options.betas);
+  EXPECT_NE(ReadFileToString(JoinPath(dir, "seq.flags")).find("gt/body.npz"),
+            std::string::npos);
+  // The depth lies on the scaled body with the written betas, not on the
+  // input model's body.
+  const BodyPoser scaled_poser(truth_body, truth.betas);
+  const BodyPoser original_poser(Body(), truth.betas);
+  const MeshDistanceField scaled(
+      scaled_poser.PosedMesh(truth.poses[1], truth.translations[1]));
+  const MeshDistanceField original(
+      original_poser.PosedMesh(truth.poses[1], truth.translations[1]));
+  const Image<uint16_t> depth = ReadDepthPng(JoinPath(dir, "depth/000001.png"));
+  const Eigen::Isometry3d world_from_cam =
+      SyntheticCamFromWorld(options).inverse();
+  double max_scaled = 0, max_original = 0;
+  for (int y = 0; y < depth.height; ++y) {
+    for (int x = 0; x < depth.width; ++x) {
+      if (depth.at(x, y) == 0) continue;
+      const Eigen::Vector3d point =
+          world_from_cam *
+          options.camera.BackProject(x, y, depth.at(x, y) * 0.001);
+      max_scaled = std::max(max_scaled, scaled.ClosestPoint(point).distance);
+      max_original =
+          std::max(max_original, original.ClosestPoint(point).distance);
+    }
+  }
+  EXPECT_LT(max_scaled, 2e-3);
+  EXPECT_GT(max_original, 0.03);
+  // MPJPE ground truth from gt/body.npz: the scaled legs are 10 % longer.
+  const std::vector<std::array<Eigen::Vector3d, kNumJoints>> joints =
+      PosedJointPositions(scaled_poser, truth);
+  const std::vector<std::array<Eigen::Vector3d, kNumJoints>> unscaled =
+      PosedJointPositions(original_poser, truth);
+  EXPECT_NEAR((joints[0][kLeftAnkle] - joints[0][kLeftHip]).norm() /
+                  (unscaled[0][kLeftAnkle] - unscaled[0][kLeftHip]).norm(),
+              1.1,
+              0.01);
 }
 
 TEST(SyntheticSequence, UnknownMotionWritesNothing) {
