@@ -132,18 +132,70 @@ void CheckOptions(const MeshMetricsOptions& options) {
   PINA_INPUT_CHECK(options.winding_beta > 0, "winding beta must be positive");
 }
 
+// The near-surface IoU points: area-weighted samples of `gt` plus Gaussian
+// offsets.
+std::vector<Eigen::Vector3d> NearSurfacePoints(
+    const TriangleMesh& gt, const MeshMetricsOptions& options) {
+  const int num_near = static_cast<int>(
+      std::lround(options.num_samples * options.near_surface_fraction));
+  if (num_near == 0) return {};
+  std::vector<Eigen::Vector3d> near =
+      SampleSurface(gt, num_near, StreamSeed(options.seed, kNearSurfaceStream))
+          .points;
+  std::mt19937_64 offset_rng(StreamSeed(options.seed, kNearOffsetStream));
+  for (Eigen::Vector3d& point : near) {
+    point += options.near_surface_sigma * Gaussian3(&offset_rng);
+  }
+  return near;
+}
+
+// The IoU points of a pair: uniform points in the joint box of `pred` and
+// `gt` (padded), interleaved with the ground truth's near-surface points.
+IoUSamples InterleavedIoUSamples(const TriangleMesh& pred,
+                                 const TriangleMesh& gt,
+                                 const std::vector<Eigen::Vector3d>& near,
+                                 const MeshMetricsOptions& options) {
+  const int num_uniform = options.num_samples - static_cast<int>(near.size());
+  Eigen::Vector3d lo, hi;
+  JointBox(pred, gt, &lo, &hi);
+  const double padding = options.box_padding * (hi - lo).maxCoeff();
+  lo.array() -= padding;
+  hi.array() += padding;
+
+  std::vector<Eigen::Vector3d> uniform(num_uniform);
+  std::mt19937_64 uniform_rng(StreamSeed(options.seed, kUniformStream));
+  for (Eigen::Vector3d& point : uniform) {
+    for (int axis = 0; axis < 3; ++axis) {
+      point[axis] = lo[axis] + (hi[axis] - lo[axis]) * Uniform01(&uniform_rng);
+    }
+  }
+  // Interleaved, so that the static parallel schedule gives every thread a
+  // similar share of the (slower) near-surface queries.
+  IoUSamples samples;
+  samples.points.reserve(options.num_samples);
+  samples.uniform.reserve(options.num_samples);
+  size_t u = 0, n = 0;
+  while (u < uniform.size() || n < near.size()) {
+    if (u < uniform.size()) {
+      samples.points.push_back(uniform[u++]);
+      samples.uniform.push_back(1);
+    }
+    if (n < near.size()) {
+      samples.points.push_back(near[n++]);
+      samples.uniform.push_back(0);
+    }
+  }
+  return samples;
+}
+
 struct IoUResult {
   double iou = 0;
   double volume_iou = 0;
 };
 
-// IoU of the already cleaned meshes with their winding-number trees.
-IoUResult IoUOfCleanMeshes(const TriangleMesh& pred,
-                           const TriangleMesh& gt,
-                           const FastWindingNumber& pred_winding,
-                           const FastWindingNumber& gt_winding,
-                           const MeshMetricsOptions& options) {
-  const IoUSamples samples = IoUSamplePoints(pred, gt, options);
+IoUResult IoUOfSamples(const IoUSamples& samples,
+                       const FastWindingNumber& pred_winding,
+                       const FastWindingNumber& gt_winding) {
   const std::vector<uint8_t> inside_pred =
       pred_winding.InsideFlags(samples.points);
   const std::vector<uint8_t> inside_gt = gt_winding.InsideFlags(samples.points);
@@ -157,6 +209,27 @@ IoUResult IoUOfCleanMeshes(const TriangleMesh& pred,
                   : std::numeric_limits<double>::quiet_NaN();
   return result;
 }
+
+// One mesh of an evaluation (without its zero-area triangles) and what the
+// metrics query on it; the surface samples come from `surface_stream`.
+struct EvaluationSide {
+  EvaluationSide(const TriangleMesh& raw_mesh,
+                 const MeshMetricsOptions& options,
+                 Stream surface_stream)
+      : mesh(WithoutDegenerateFaces(raw_mesh)),
+        winding(mesh, options.winding_beta),
+        field(mesh),
+        face_normals(FaceNormals(mesh)),
+        samples(SampleSurface(mesh,
+                              options.num_samples,
+                              StreamSeed(options.seed, surface_stream))) {}
+
+  const TriangleMesh mesh;
+  const FastWindingNumber winding;
+  const MeshDistanceField field;
+  const std::vector<Eigen::Vector3d> face_normals;
+  const SurfaceSamples samples;
+};
 
 }  // namespace
 
@@ -190,49 +263,8 @@ IoUSamples IoUSamplePoints(const TriangleMesh& pred,
                            const TriangleMesh& gt,
                            const MeshMetricsOptions& options) {
   CheckOptions(options);
-  const int num_near = static_cast<int>(
-      std::lround(options.num_samples * options.near_surface_fraction));
-  const int num_uniform = options.num_samples - num_near;
-  Eigen::Vector3d lo, hi;
-  JointBox(pred, gt, &lo, &hi);
-  const double padding = options.box_padding * (hi - lo).maxCoeff();
-  lo.array() -= padding;
-  hi.array() += padding;
-
-  std::vector<Eigen::Vector3d> uniform(num_uniform);
-  std::mt19937_64 uniform_rng(StreamSeed(options.seed, kUniformStream));
-  for (Eigen::Vector3d& point : uniform) {
-    for (int axis = 0; axis < 3; ++axis) {
-      point[axis] = lo[axis] + (hi[axis] - lo[axis]) * Uniform01(&uniform_rng);
-    }
-  }
-  std::vector<Eigen::Vector3d> near;
-  if (num_near > 0) {
-    near = SampleSurface(
-               gt, num_near, StreamSeed(options.seed, kNearSurfaceStream))
-               .points;
-    std::mt19937_64 offset_rng(StreamSeed(options.seed, kNearOffsetStream));
-    for (Eigen::Vector3d& point : near) {
-      point += options.near_surface_sigma * Gaussian3(&offset_rng);
-    }
-  }
-  // Interleaved, so that the static parallel schedule gives every thread a
-  // similar share of the (slower) near-surface queries.
-  IoUSamples samples;
-  samples.points.reserve(options.num_samples);
-  samples.uniform.reserve(options.num_samples);
-  size_t u = 0, n = 0;
-  while (u < uniform.size() || n < near.size()) {
-    if (u < uniform.size()) {
-      samples.points.push_back(uniform[u++]);
-      samples.uniform.push_back(1);
-    }
-    if (n < near.size()) {
-      samples.points.push_back(near[n++]);
-      samples.uniform.push_back(0);
-    }
-  }
-  return samples;
+  return InterleavedIoUSamples(
+      pred, gt, NearSurfacePoints(gt, options), options);
 }
 
 double IoUOfInsideFlags(const std::vector<uint8_t>& inside_a,
@@ -258,47 +290,61 @@ double VolumetricIoU(const TriangleMesh& pred,
   CheckEvaluableMesh(gt, "ground-truth mesh");
   const TriangleMesh clean_pred = WithoutDegenerateFaces(pred);
   const TriangleMesh clean_gt = WithoutDegenerateFaces(gt);
-  return IoUOfCleanMeshes(clean_pred,
-                          clean_gt,
-                          FastWindingNumber(clean_pred, options.winding_beta),
-                          FastWindingNumber(clean_gt, options.winding_beta),
-                          options)
+  return IoUOfSamples(IoUSamplePoints(clean_pred, clean_gt, options),
+                      FastWindingNumber(clean_pred, options.winding_beta),
+                      FastWindingNumber(clean_gt, options.winding_beta))
       .iou;
 }
+
+struct PreparedMesh::Parts {
+  Parts(const TriangleMesh& gt, const MeshMetricsOptions& options)
+      : side(gt, options, kGtSurfaceStream),
+        near_surface_points(NearSurfacePoints(side.mesh, options)) {}
+
+  const EvaluationSide side;
+  const std::vector<Eigen::Vector3d> near_surface_points;
+};
+
+PreparedMesh::PreparedMesh(const TriangleMesh& gt,
+                           const MeshMetricsOptions& options,
+                           const std::string& name)
+    : options_(options) {
+  CheckOptions(options);
+  CheckEvaluableMesh(gt, name);
+  parts_ = std::make_unique<const Parts>(gt, options);
+}
+
+PreparedMesh::~PreparedMesh() = default;
+PreparedMesh::PreparedMesh(PreparedMesh&&) noexcept = default;
+PreparedMesh& PreparedMesh::operator=(PreparedMesh&&) noexcept = default;
 
 MeshMetrics EvaluateMeshes(const TriangleMesh& pred,
                            const TriangleMesh& gt,
                            const MeshMetricsOptions& options) {
   CheckOptions(options);
   CheckEvaluableMesh(pred, "predicted mesh");
-  CheckEvaluableMesh(gt, "ground-truth mesh");
-  const TriangleMesh clean_pred = WithoutDegenerateFaces(pred);
-  const TriangleMesh clean_gt = WithoutDegenerateFaces(gt);
+  return EvaluateMeshes(pred, PreparedMesh(gt, options));
+}
+
+MeshMetrics EvaluateMeshes(const TriangleMesh& pred, const PreparedMesh& gt) {
+  CheckEvaluableMesh(pred, "predicted mesh");
+  const MeshMetricsOptions& options = gt.options();
+  const PreparedMesh::Parts& truth = *gt.parts_;
+  const EvaluationSide predicted(pred, options, kPredSurfaceStream);
 
   MeshMetrics metrics;
-  const IoUResult iou =
-      IoUOfCleanMeshes(clean_pred,
-                       clean_gt,
-                       FastWindingNumber(clean_pred, options.winding_beta),
-                       FastWindingNumber(clean_gt, options.winding_beta),
-                       options);
+  const IoUResult iou = IoUOfSamples(
+      InterleavedIoUSamples(
+          predicted.mesh, truth.side.mesh, truth.near_surface_points, options),
+      predicted.winding,
+      truth.side.winding);
   metrics.iou = iou.iou;
   metrics.volume_iou = iou.volume_iou;
 
-  const SurfaceSamples pred_samples =
-      SampleSurface(clean_pred,
-                    options.num_samples,
-                    StreamSeed(options.seed, kPredSurfaceStream));
-  const SurfaceSamples gt_samples =
-      SampleSurface(clean_gt,
-                    options.num_samples,
-                    StreamSeed(options.seed, kGtSurfaceStream));
-  const MeshDistanceField pred_field(clean_pred);
-  const MeshDistanceField gt_field(clean_gt);
   const DirectedResult pred_to_gt =
-      Directed(pred_samples, gt_field, FaceNormals(clean_gt));
+      Directed(predicted.samples, truth.side.field, truth.side.face_normals);
   const DirectedResult gt_to_pred =
-      Directed(gt_samples, pred_field, FaceNormals(clean_pred));
+      Directed(truth.side.samples, predicted.field, predicted.face_normals);
   metrics.chamfer_pred_to_gt_cm =
       pred_to_gt.mean_distance * options.cm_per_unit;
   metrics.chamfer_gt_to_pred_cm =

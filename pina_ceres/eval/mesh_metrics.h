@@ -38,6 +38,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -85,6 +86,38 @@ void CheckEvaluableMesh(const TriangleMesh& mesh, const std::string& name);
 MeshMetrics EvaluateMeshes(const TriangleMesh& pred,
                            const TriangleMesh& gt,
                            const MeshMetricsOptions& options = {});
+
+// A ground-truth mesh prepared once for scoring many predictions against it
+// (pina_bench scores every method's mesh of a frame against the same truth):
+// the mesh without its zero-area triangles, its winding-number tree and
+// distance field, its face normals, its surface samples and the near-surface
+// IoU points, all drawn from the options' seed. EvaluateMeshes(pred, gt,
+// options) is EvaluateMeshes(pred, PreparedMesh(gt, options)), so both give
+// the same numbers. Immutable, so one PreparedMesh may serve several threads.
+class PreparedMesh {
+ public:
+  // Checks the options and the mesh (CheckEvaluableMesh, errors starting with
+  // `name`).
+  PreparedMesh(const TriangleMesh& gt,
+               const MeshMetricsOptions& options,
+               const std::string& name = "ground-truth mesh");
+  ~PreparedMesh();
+  PreparedMesh(PreparedMesh&&) noexcept;
+  PreparedMesh& operator=(PreparedMesh&&) noexcept;
+
+  const MeshMetricsOptions& options() const { return options_; }
+
+ private:
+  friend MeshMetrics EvaluateMeshes(const TriangleMesh& pred,
+                                    const PreparedMesh& gt);
+  struct Parts;  // Defined in the .cc file.
+
+  MeshMetricsOptions options_;
+  std::unique_ptr<const Parts> parts_;
+};
+
+// The metrics of `pred` against a prepared ground truth, with its options.
+MeshMetrics EvaluateMeshes(const TriangleMesh& pred, const PreparedMesh& gt);
 
 // The parts, with the same definitions.
 double VolumetricIoU(const TriangleMesh& pred,

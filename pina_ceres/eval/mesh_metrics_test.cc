@@ -236,6 +236,46 @@ TEST(MeshMetrics, SampleCountSeedAndThreadsAreHonoured) {
   EXPECT_EQ(std::count(samples.uniform.begin(), samples.uniform.end(), 1), 617);
 }
 
+void ExpectSameMetrics(const MeshMetrics& a, const MeshMetrics& b) {
+  EXPECT_EQ(a.iou, b.iou);
+  EXPECT_EQ(a.volume_iou, b.volume_iou);
+  EXPECT_EQ(a.chamfer_pred_to_gt_cm, b.chamfer_pred_to_gt_cm);
+  EXPECT_EQ(a.chamfer_gt_to_pred_cm, b.chamfer_gt_to_pred_cm);
+  EXPECT_EQ(a.normal_consistency_pred_to_gt, b.normal_consistency_pred_to_gt);
+  EXPECT_EQ(a.normal_consistency_gt_to_pred, b.normal_consistency_gt_to_pred);
+}
+
+TEST(MeshMetrics, PreparedGroundTruthServesManyPredictions) {
+  // A ground truth with a zero-area triangle (removed by the preparation).
+  TriangleMesh gt = MakeIcosphere(Eigen::Vector3d::Zero(), 1.0, 3);
+  gt.vertices.push_back(Eigen::Vector3d(0, 0, 1));
+  gt.faces.push_back(Eigen::Vector3i(0, 0, gt.num_vertices() - 1));
+  const TriangleMesh near = MakeIcosphere(Eigen::Vector3d(0.2, 0, 0), 1.0, 3);
+  const TriangleMesh far = MakeIcosphere(Eigen::Vector3d(0, 0.5, 0), 0.7, 2);
+  const MeshMetricsOptions options = FewSamples(5000);
+  const PreparedMesh prepared(gt, options);
+  EXPECT_EQ(prepared.options().num_samples, 5000);
+  // Scored in turn against one preparation, each prediction gets what a
+  // fresh evaluation gives it: the preparation keeps no state between them.
+  const MeshMetrics near_first = EvaluateMeshes(near, prepared);
+  const MeshMetrics far_metrics = EvaluateMeshes(far, prepared);
+  const MeshMetrics near_again = EvaluateMeshes(near, prepared);
+  ExpectSameMetrics(near_first, EvaluateMeshes(near, gt, options));
+  ExpectSameMetrics(far_metrics, EvaluateMeshes(far, gt, options));
+  ExpectSameMetrics(near_again, near_first);
+  EXPECT_LT(far_metrics.iou, near_first.iou);
+  // A moved preparation still works.
+  const PreparedMesh moved = PreparedMesh(gt, options);
+  ExpectSameMetrics(EvaluateMeshes(far, moved), far_metrics);
+  // Errors name the mesh.
+  EXPECT_EQ(InputErrorMessage(
+                [&] { PreparedMesh(TriangleMesh{}, options, "gt.ply"); }),
+            "gt.ply: the mesh has no triangles");
+  EXPECT_EQ(
+      InputErrorMessage([&] { EvaluateMeshes(TriangleMesh{}, prepared); }),
+      "predicted mesh: the mesh has no triangles");
+}
+
 TEST(MeshMetrics, RejectsMeshesWithoutArea) {
   const TriangleMesh sphere = MakeIcosphere(Eigen::Vector3d::Zero(), 1.0, 1);
   EXPECT_EQ(InputErrorMessage([&] { EvaluateMeshes(TriangleMesh{}, sphere); }),

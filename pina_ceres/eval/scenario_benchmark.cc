@@ -149,9 +149,20 @@ std::string ProxyBodyMethod::name() const {
 }
 
 std::string ProxyBodyMethod::SplitNote(BenchmarkSplit split) const {
-  return poses_ == Poses::kInitial && split == BenchmarkSplit::kTest
+  return poses_ == Poses::kInitial && PosesOn(split) == Poses::kTrue
              ? "true poses: the unseen motion has no initial poses"
              : "";
+}
+
+ProxyBodyMethod::Poses ProxyBodyMethod::PosesOn(BenchmarkSplit split) const {
+  return split == BenchmarkSplit::kTest ? Poses::kTrue : poses_;
+}
+
+std::string ProxyBodyMethod::MeshSource(BenchmarkSplit split) const {
+  return StrCat(
+      "proxy body ",
+      static_cast<const void*>(&body_),
+      PosesOn(split) == Poses::kInitial ? ", initial poses" : ", true poses");
 }
 
 TriangleMesh ProxyBodyMethod::PredictedMesh(const Scenario& scenario,
@@ -193,47 +204,79 @@ std::vector<BenchmarkRow> RunScenarioBenchmark(
     const Scenario& scenario,
     const std::vector<const BenchmarkMethod*>& methods,
     const BenchmarkOptions& options) {
+  using Clock = std::chrono::steady_clock;
   std::vector<BenchmarkRow> rows;
   for (const BenchmarkSplit split :
        {BenchmarkSplit::kTrain, BenchmarkSplit::kTest}) {
     const std::vector<GroundTruthFrame> frames = SelectFrames(
         scenario.frames(split), options.frame_stride, options.max_frames);
     if (frames.empty()) continue;
-    // The GT meshes are shared by all methods: read (and check) them once.
+    // Every GT mesh is read and checked before the first evaluation.
     std::vector<TriangleMesh> gt_meshes;
     for (const GroundTruthFrame& frame : frames) {
       gt_meshes.push_back(ReadMesh(frame.mesh));
       CheckEvaluableMesh(gt_meshes.back(), frame.mesh);
     }
-    for (const BenchmarkMethod* method : methods) {
-      const auto start = std::chrono::steady_clock::now();
-      BenchmarkRow row;
+    // scored_by[m]: the first method with m's mesh source (m itself or the
+    // one whose row m copies).
+    std::vector<size_t> scored_by(methods.size());
+    std::vector<BenchmarkRow> split_rows(methods.size());
+    for (size_t m = 0; m < methods.size(); ++m) {
+      scored_by[m] = m;
+      for (size_t other = 0; other < m; ++other) {
+        if (methods[other]->MeshSource(split) ==
+            methods[m]->MeshSource(split)) {
+          scored_by[m] = other;
+          break;
+        }
+      }
+      BenchmarkRow& row = split_rows[m];
       row.scenario = scenario.name;
-      row.method = method->name();
-      const std::string note = method->SplitNote(split);
+      row.method = methods[m]->name();
+      const std::string note = methods[m]->SplitNote(split);
       row.split = note.empty() ? SplitName(split)
                                : StrCat(SplitName(split), " (", note, ")");
       row.num_frames = static_cast<int>(frames.size());
-      for (size_t i = 0; i < frames.size(); ++i) {
+    }
+    double prepare_seconds = 0;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const auto prepare_start = Clock::now();
+      const PreparedMesh truth(gt_meshes[i], options.metrics, frames[i].mesh);
+      prepare_seconds +=
+          std::chrono::duration<double>(Clock::now() - prepare_start).count();
+      for (size_t m = 0; m < methods.size(); ++m) {
+        if (scored_by[m] != m) continue;
+        const auto start = Clock::now();
+        BenchmarkRow& row = split_rows[m];
         const MeshMetrics metrics = EvaluateMeshes(
-            method->PredictedMesh(scenario, split, frames[i].frame),
-            gt_meshes[i],
-            options.metrics);
+            methods[m]->PredictedMesh(scenario, split, frames[i].frame), truth);
         row.mean.iou += metrics.iou / frames.size();
         row.mean.volume_iou += metrics.volume_iou / frames.size();
         row.mean.chamfer_l2_cm += metrics.chamfer_l2_cm / frames.size();
         row.mean.normal_consistency +=
             metrics.normal_consistency / frames.size();
+        row.wall_seconds +=
+            std::chrono::duration<double>(Clock::now() - start).count();
         LOG(INFO) << scenario.name << " / " << row.method << " / "
                   << SplitName(split) << " frame " << frames[i].frame
                   << ": IoU " << metrics.iou << ", C-L2 "
                   << metrics.chamfer_l2_cm << " cm, NC "
                   << metrics.normal_consistency;
       }
-      row.wall_seconds = std::chrono::duration<double>(
-                             std::chrono::steady_clock::now() - start)
-                             .count();
-      row.peak_memory_mb = PeakMemoryMb();
+    }
+    LOG(INFO) << scenario.name << " / " << SplitName(split) << ": "
+              << frames.size() << " ground-truth meshes prepared in "
+              << prepare_seconds << " s";
+    const double peak_memory_mb = PeakMemoryMb();
+    for (size_t m = 0; m < methods.size(); ++m) {
+      BenchmarkRow& row = split_rows[m];
+      if (scored_by[m] != m) {
+        row.mean = split_rows[scored_by[m]].mean;
+        LOG(INFO) << scenario.name << " / " << row.method << " / "
+                  << SplitName(split) << ": the meshes of '"
+                  << split_rows[scored_by[m]].method << "', scores copied";
+      }
+      row.peak_memory_mb = peak_memory_mb;
       rows.push_back(row);
     }
   }
@@ -261,8 +304,10 @@ std::string BenchmarkTableMarkdown(const std::vector<BenchmarkRow>& rows,
       options.max_frames == 0 ? std::string("all")
                               : std::to_string(options.max_frames),
       " per split (means over the frames). Volume IoU: the uniform points "
-      "only. Wall time: producing and scoring the row's meshes; peak memory: "
-      "the process's peak resident size so far.\n\n",
+      "only. Wall time: producing the row's meshes and scoring them against "
+      "the ground truth, prepared once per frame for all rows (not counted; "
+      "a row with another row's meshes is copied: 0); peak memory: the "
+      "process's peak resident size after the split.\n\n",
       "| scenario | method | split | frames | IoU | C-L2 (cm) | NC "
       "| volume IoU | wall (s) | peak (MB) |\n",
       "|---|---|---|---|---|---|---|---|---|---|\n");

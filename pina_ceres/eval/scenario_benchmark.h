@@ -84,6 +84,12 @@ class BenchmarkMethod {
   virtual TriangleMesh PredictedMesh(const Scenario& scenario,
                                      BenchmarkSplit split,
                                      int frame) const = 0;
+  // Names where the meshes of `split` come from: methods of one benchmark
+  // run that return the same source have the same meshes there, so the
+  // benchmark produces and scores them for the first of them only and copies
+  // its scores into the others' rows (the initial-pose baseline on the unseen
+  // motion is the true-pose one). Default: the method's name.
+  virtual std::string MeshSource(BenchmarkSplit split) const { return name(); }
 };
 
 // The naked proxy body posed with the scenario's initial or true poses.
@@ -97,8 +103,13 @@ class ProxyBodyMethod : public BenchmarkMethod {
   TriangleMesh PredictedMesh(const Scenario& scenario,
                              BenchmarkSplit split,
                              int frame) const override;
+  // The body (by address) and the poses used on `split`.
+  std::string MeshSource(BenchmarkSplit split) const override;
 
  private:
+  // The poses used on `split` (the unseen motion has only true ones).
+  Poses PosesOn(BenchmarkSplit split) const;
+
   const BodyModel& body_;
   Poses poses_;
 };
@@ -135,12 +146,17 @@ struct BenchmarkRow {
   std::string split;  // SplitName plus the method's note.
   int num_frames = 0;
   MeshMetrics mean;
-  double wall_seconds = 0;    // Producing and scoring the meshes of the row.
-  double peak_memory_mb = 0;  // Process peak (getrusage) after the row.
+  // Producing the row's meshes and scoring them against the prepared ground
+  // truth (preparing it, once per frame for all rows, is not counted); 0 for
+  // a row copied from another method with the same MeshSource.
+  double wall_seconds = 0;
+  double peak_memory_mb = 0;  // Process peak (getrusage) after the split.
 };
 
 // Scores every method on both splits of `scenario` (a split without GT
-// frames is skipped).
+// frames is skipped). Every GT mesh of a split is read and checked first;
+// then each frame's ground truth is prepared once (PreparedMesh) and scored
+// against the mesh of every method (one per distinct MeshSource).
 std::vector<BenchmarkRow> RunScenarioBenchmark(
     const Scenario& scenario,
     const std::vector<const BenchmarkMethod*>& methods,

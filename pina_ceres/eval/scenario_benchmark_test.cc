@@ -142,6 +142,71 @@ TEST(ScenarioBenchmark, BaselinesOnAScenarioWhoseTruthIsTheProxyBody) {
   EXPECT_EQ(csv.rfind("scenario,method,split,frames,iou,", 0), 0u);
 }
 
+// A method that counts the meshes it is asked for.
+class CountingMethod : public BenchmarkMethod {
+ public:
+  explicit CountingMethod(const BenchmarkMethod& inner) : inner_(inner) {}
+  std::string name() const override { return inner_.name(); }
+  std::string SplitNote(BenchmarkSplit split) const override {
+    return inner_.SplitNote(split);
+  }
+  std::string MeshSource(BenchmarkSplit split) const override {
+    return inner_.MeshSource(split);
+  }
+  TriangleMesh PredictedMesh(const Scenario& scenario,
+                             BenchmarkSplit split,
+                             int frame) const override {
+    ++calls[static_cast<int>(split)];
+    return inner_.PredictedMesh(scenario, split, frame);
+  }
+  mutable int calls[2] = {0, 0};  // Per split.
+
+ private:
+  const BenchmarkMethod& inner_;
+};
+
+TEST(ScenarioBenchmark, MethodsWithTheSameMeshesAreScoredOnce) {
+  const std::string root = MakeTestDir();
+  const Scenario scenario =
+      ReadScenario(WriteScenario(root, "tight_clean", 2, 2));
+  const ProxyBodyMethod initial(DefaultBody(),
+                                ProxyBodyMethod::Poses::kInitial);
+  const ProxyBodyMethod truth(DefaultBody(), ProxyBodyMethod::Poses::kTrue);
+  EXPECT_NE(initial.MeshSource(BenchmarkSplit::kTrain),
+            truth.MeshSource(BenchmarkSplit::kTrain));
+  EXPECT_EQ(initial.MeshSource(BenchmarkSplit::kTest),
+            truth.MeshSource(BenchmarkSplit::kTest));
+  // Another body with the same poses is another source.
+  const BodyModel other_body = DefaultBody();
+  EXPECT_NE(ProxyBodyMethod(other_body, ProxyBodyMethod::Poses::kTrue)
+                .MeshSource(BenchmarkSplit::kTest),
+            truth.MeshSource(BenchmarkSplit::kTest));
+
+  const CountingMethod counted_initial(initial);
+  const CountingMethod counted_truth(truth);
+  const std::vector<BenchmarkRow> rows = RunScenarioBenchmark(
+      scenario, {&counted_initial, &counted_truth}, FastOptions());
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_EQ(counted_initial.calls[0], 2);  // Train: its own poses.
+  EXPECT_EQ(counted_truth.calls[0], 2);
+  // Test: the same (true-pose) meshes, produced for the first method only.
+  EXPECT_EQ(counted_initial.calls[1], 2);
+  EXPECT_EQ(counted_truth.calls[1], 0);
+  const BenchmarkRow& initial_test = rows[2];
+  const BenchmarkRow& truth_test = rows[3];
+  EXPECT_EQ(initial_test.method, "proxy body, initial poses");
+  EXPECT_NE(initial_test.split.find("true poses"), std::string::npos);
+  EXPECT_EQ(initial_test.num_frames, 2);
+  EXPECT_EQ(initial_test.mean.iou, truth_test.mean.iou);
+  EXPECT_EQ(initial_test.mean.chamfer_l2_cm, truth_test.mean.chamfer_l2_cm);
+  EXPECT_EQ(initial_test.mean.normal_consistency,
+            truth_test.mean.normal_consistency);
+  EXPECT_GT(initial_test.wall_seconds, 0.0);
+  EXPECT_EQ(truth_test.wall_seconds, 0.0);  // Copied.
+  // The train rows differ (the initial poses are off).
+  EXPECT_LT(rows[0].mean.iou, rows[1].mean.iou);
+}
+
 TEST(ScenarioBenchmark, MeshFolderMethodReadsAnotherToolsMeshes) {
   const std::string root = MakeTestDir();
   const Scenario scenario = ReadScenario(WriteScenario(root, "skirt", 2, 1));
