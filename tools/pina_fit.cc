@@ -8,7 +8,8 @@
 //
 // Initial poses: the sequence's --init_poses; without one, the body is fitted
 // to every frame first (pina_init's fitter; written to OUT/init_poses.npz).
-// Frames an initial-poses file marks invalid (`valid` = 0) are left out.
+// Frames an initial-poses file marks invalid (`valid` = 0) and frames without
+// person points (an empty mask, no valid depth) are left out with a warning.
 // Writes OUT/fitted.avatar, OUT/poses.npz (the optimised poses of every
 // frame, layout of ReadPoseSequence, plus valid and mean_abs_sdf (metres)),
 // OUT/canonical.ply (the avatar in canonical space), OUT/meshes/NNNNNN.ply (the
@@ -123,16 +124,20 @@ int Run() {
   const std::vector<bool> valid_in_file = ReadInitPosesValidity(sequence);
 
   // Observations: cleaned points with PCA normals, moved to the world frame.
-  const std::vector<PreparedFrame> prepared = PrepareFrames(sequence);
+  // Frames without person points are kept empty and left out below.
+  const std::vector<PreparedFrame> prepared =
+      PrepareFrames(sequence, {}, EmptyFramePolicy::kKeep);
   const Eigen::Isometry3d world_from_cam = cam_from_world.inverse();
   const int num_frames = static_cast<int>(sequence.frames.size());
   std::vector<FitObservation> observations(num_frames);
   for (int f = 0; f < num_frames; ++f) {
+    if (!prepared[f].usable()) continue;
     observations[f] = ObservationInWorld(prepared[f].source_file,
                                          prepared[f].points,
                                          prepared[f].normals,
                                          world_from_cam);
   }
+  RequirePersonPoints(sequence, prepared);  // Before any output.
 
   CreateDirectories(options.output_dir);
   LogToFile(JoinPath(options.output_dir, "pina_fit.log"));
@@ -156,17 +161,12 @@ int Run() {
     LOG(INFO) << "body fit: " << fit.total_seconds << " s; wrote "
               << JoinPath(options.output_dir, "init_poses.npz");
   }
-  std::vector<int> fitted_frames;  // Indices into sequence.frames.
-  for (int f = 0; f < num_frames; ++f) {
-    if (use[f]) {
-      fitted_frames.push_back(f);
-    } else {
-      LOG(WARNING) << "frame " << sequence.frames[f].index << " ("
-                   << sequence.frames[f].depth_path
-                   << ") is marked invalid in the initial poses: left out";
-    }
-  }
-  PINA_INPUT_CHECK(!fitted_frames.empty(), "no frame has a valid initial pose");
+  // Frames with person points and a valid initial pose (a warning for each
+  // one left out).
+  const FitFrameSelection selection =
+      SelectFramesToFit(sequence, use, prepared);
+  use = selection.fitted;
+  const std::vector<int>& fitted_frames = selection.frames;
   std::vector<FitObservation> fit_observations;
   PoseSequence fit_poses;
   fit_poses.betas = initial_poses.betas;
@@ -320,7 +320,8 @@ int Run() {
                          errors);
   WriteAvatar(JoinPath(options.output_dir, "fitted.avatar"), result.avatar);
   LOG(INFO) << "wrote " << JoinPath(options.output_dir, "fitted.avatar")
-            << ", poses.npz, canonical.ply and meshes/";
+            << ", poses.npz, canonical.ply and meshes/; "
+            << selection.ToString();
   return 0;
 }
 

@@ -1,0 +1,107 @@
+#include "pina_ceres/init/frame_observation.h"
+
+#include <gtest/gtest.h>
+
+#include <set>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "tests/test_util.h"
+
+namespace pina {
+namespace {
+
+const CameraIntrinsics kCamera{16, 12, 20, 20, 7.5, 5.5};
+
+// Points on the plane z = 2 at every pixel of the left half.
+void LeftHalf(std::vector<Eigen::Vector3d>* points,
+              std::vector<Eigen::Vector2i>* pixels) {
+  for (int v = 0; v < kCamera.height; ++v) {
+    for (int u = 0; u < kCamera.width / 2; ++u) {
+      points->push_back(kCamera.BackProject(u, v, 2.0));
+      pixels->emplace_back(u, v);
+    }
+  }
+}
+
+TEST(MakeFrameObservation, SubsamplesDeterministicallyIntoTheWorldFrame) {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector2i> pixels;
+  LeftHalf(&points, &pixels);
+  Eigen::Isometry3d cam_from_world = Eigen::Isometry3d::Identity();
+  cam_from_world.translate(Eigen::Vector3d(0.1, -0.2, 3.0));
+  cam_from_world.rotate(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()));
+  const FrameObservation frame = MakeFrameObservation("depth/000002.png",
+                                                      points,
+                                                      pixels,
+                                                      nullptr,
+                                                      kCamera,
+                                                      cam_from_world,
+                                                      20,
+                                                      7);
+  EXPECT_EQ(frame.name, "depth/000002.png");
+  EXPECT_TRUE(frame.usable());
+  EXPECT_TRUE(frame.skip_reason.empty());
+  ASSERT_EQ(frame.points.size(), 20u);
+  // Distinct input points, each moved to the world frame.
+  std::set<std::tuple<int, int>> seen;
+  for (const Eigen::Vector3d& world : frame.points) {
+    const Eigen::Vector3d camera_point = cam_from_world * world;
+    EXPECT_NEAR(camera_point.z(), 2.0, 1e-9);
+    const Eigen::Vector2d pixel = kCamera.Project(camera_point);
+    const int u = static_cast<int>(std::lround(pixel.x()));
+    const int v = static_cast<int>(std::lround(pixel.y()));
+    EXPECT_NEAR(pixel.x(), u, 1e-6);
+    EXPECT_LT(u, kCamera.width / 2);
+    seen.insert({u, v});
+  }
+  EXPECT_EQ(seen.size(), 20u);
+  // The same seed draws the same points; another seed others.
+  const FrameObservation again = MakeFrameObservation(
+      "x", points, pixels, nullptr, kCamera, cam_from_world, 20, 7);
+  const FrameObservation other = MakeFrameObservation(
+      "x", points, pixels, nullptr, kCamera, cam_from_world, 20, 8);
+  EXPECT_EQ(again.points, frame.points);
+  EXPECT_NE(other.points, frame.points);
+  // Without a mask, the silhouette is the pixels with depth: zero distance
+  // inside, positive outside.
+  ASSERT_NE(frame.mask_distance, nullptr);
+  EXPECT_EQ(frame.mask_distance->At(2, 3), 0.0);
+  EXPECT_GT(frame.mask_distance->At(kCamera.width - 1, 3), 0.0);
+  // Fewer points than max_points: all of them.
+  EXPECT_EQ(MakeFrameObservation(
+                "x", points, pixels, nullptr, kCamera, cam_from_world, 1000, 1)
+                .points.size(),
+            points.size());
+}
+
+TEST(UnusableFrameObservation, HasANameAReasonAndNothingToFit) {
+  const FrameObservation frame = UnusableFrameObservation(
+      "depth/000004.png", "mask/000004.png: the mask is empty");
+  EXPECT_FALSE(frame.usable());
+  EXPECT_EQ(frame.name, "depth/000004.png");
+  EXPECT_EQ(frame.skip_reason, "mask/000004.png: the mask is empty");
+  EXPECT_TRUE(frame.points.empty());
+  EXPECT_EQ(frame.mask_distance, nullptr);
+  EXPECT_FALSE(frame.has_keypoints);
+}
+
+TEST(MakeFrameObservation, AFrameWithoutPointsIsAnInputErrorNamingIt) {
+  const std::string message = InputErrorMessage([&] {
+    MakeFrameObservation("depth/000007.png",
+                         {},
+                         {},
+                         nullptr,
+                         kCamera,
+                         Eigen::Isometry3d::Identity(),
+                         100,
+                         1);
+  });
+  EXPECT_NE(message.find("depth/000007.png: the frame has no valid depth"),
+            std::string::npos)
+      << message;
+}
+
+}  // namespace
+}  // namespace pina
