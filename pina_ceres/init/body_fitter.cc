@@ -13,11 +13,15 @@
 #include "cost_functions/pose_residuals.h"
 #include "pina_ceres/geometry/depth_renderer.h"
 #include "pina_ceres/geometry/mesh_distance.h"
+#include "pina_ceres/init/body_visibility.h"
+#include "pina_ceres/init/pose_library.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/parallel.h"
 
 namespace pina {
 namespace {
+
+constexpr double kDegree = M_PI / 180.0;
 
 // Nearest-point queries on a fixed point set: a hash grid of `cell` metres.
 class PointGrid {
@@ -106,48 +110,6 @@ double Seconds(std::chrono::steady_clock::time_point start) {
 
 }  // namespace
 
-FrameObservation MakeFrameObservation(
-    const std::string& name,
-    const std::vector<Eigen::Vector3d>& points_in_camera,
-    const std::vector<Eigen::Vector2i>& pixels,
-    const Image<uint8_t>* mask,
-    const CameraIntrinsics& camera,
-    const Eigen::Isometry3d& cam_from_world,
-    int max_points,
-    uint64_t seed) {
-  PINA_INPUT_CHECK(!points_in_camera.empty(),
-                   name,
-                   ": the frame has no valid depth points to fit the body to");
-  CHECK_GT(max_points, 0);
-  FrameObservation frame;
-  frame.name = name;
-  std::vector<int> order(points_in_camera.size());
-  std::iota(order.begin(), order.end(), 0);
-  const int count =
-      std::min<int>(max_points, static_cast<int>(points_in_camera.size()));
-  std::mt19937_64 random(seed);
-  for (int i = 0; i < count; ++i) {
-    std::uniform_int_distribution<int> pick(i,
-                                            static_cast<int>(order.size()) - 1);
-    std::swap(order[i], order[pick(random)]);
-  }
-  const Eigen::Isometry3d world_from_cam = cam_from_world.inverse();
-  frame.points.reserve(count);
-  for (int i = 0; i < count; ++i) {
-    frame.points.push_back(world_from_cam * points_in_camera[order[i]]);
-  }
-  if (mask != nullptr) {
-    frame.mask_distance = std::make_shared<MaskDistanceMap>(*mask);
-  } else {
-    Image<uint8_t> valid(camera.width, camera.height);
-    for (const Eigen::Vector2i& pixel : pixels) {
-      valid.at(pixel.x(), pixel.y()) = 255;
-    }
-    frame.mask_distance = std::make_shared<MaskDistanceMap>(valid);
-  }
-  return frame;
-}
-
 // A Ceres problem under construction: the cache, the losses and the blocks
 // the costs point to.
 struct BodyFitter::ProblemParts {
@@ -198,27 +160,37 @@ BodyFitter::BodyFitter(const BodyModel& body,
   }
 }
 
+std::array<double, kNumJoints> BodyFitter::SeenFractions(
+    const std::vector<int>& seen_vertices) const {
+  std::array<int, kNumJoints> seen{};
+  for (int v : seen_vertices) {
+    for (int j = dominant_joint_[v]; j >= 0;
+         j = j > 0 ? body_.parents[j] : -1) {
+      ++seen[j];
+    }
+  }
+  std::array<double, kNumJoints> fractions{};
+  for (int j = 0; j < kNumJoints; ++j) {
+    fractions[j] = subtree_vertices_[j] > 0
+                       ? static_cast<double>(seen[j]) / subtree_vertices_[j]
+                       : 0.0;
+  }
+  return fractions;
+}
+
 std::array<double, kNumJoints> BodyFitter::HoldWeights(
-    const std::vector<int>& visible_vertices) const {
+    const std::vector<int>& seen_vertices) const {
   std::array<double, kNumJoints> weights{};
   if (options_.occluded_hold_weight <= 0 ||
       options_.occluded_visible_fraction <= 0) {
     return weights;
   }
-  std::array<int, kNumJoints> visible{};
-  for (int v : visible_vertices) {
-    for (int j = dominant_joint_[v]; j >= 0;
-         j = j > 0 ? body_.parents[j] : -1) {
-      ++visible[j];
-    }
-  }
+  const std::array<double, kNumJoints> fractions = SeenFractions(seen_vertices);
   for (int j = 1; j < kNumJoints; ++j) {
     if (subtree_vertices_[j] == 0) continue;
-    const double fraction =
-        static_cast<double>(visible[j]) / subtree_vertices_[j];
     weights[j] =
         options_.occluded_hold_weight *
-        std::max(0.0, 1.0 - fraction / options_.occluded_visible_fraction);
+        std::max(0.0, 1.0 - fractions[j] / options_.occluded_visible_fraction);
   }
   return weights;
 }
@@ -309,46 +281,79 @@ void BodyFitter::AddDataTerms(
         blocks);
   }
 
-  // Visible vertices: facing the camera and not behind the rendered body.
-  const double scale = std::min(
-      1.0,
-      static_cast<double>(options_.visibility_render_width) / camera_.width);
-  CameraIntrinsics small = camera_;
-  small.width =
-      std::max(2, static_cast<int>(std::round(camera_.width * scale)));
-  small.height =
-      std::max(2, static_cast<int>(std::round(camera_.height * scale)));
-  small.fx *= scale;
-  small.fy *= scale;
-  small.cx = (camera_.cx + 0.5) * scale - 0.5;
-  small.cy = (camera_.cy + 0.5) * scale - 0.5;
-  const DepthRender render = RenderDepth(mesh, small, cam_from_world_);
+  // Visible vertices (all of them for a whole-surface observation) and,
+  // against a depth observation, their evidence: vertices hidden behind the
+  // observed surface (clothing, another part) do not count as seen for the
+  // hidden-joint hold, and vertices in front of it are pushed back along
+  // their camera ray (free space).
   mesh.ComputeVertexNormals();
-  const Eigen::Vector3d camera_center = cam_from_world_.inverse().translation();
   std::vector<int> visible;
-  double depth_sum = 0;
-  for (int v = 0; v < mesh.num_vertices(); ++v) {
-    const Eigen::Vector3d& x = mesh.vertices[v];
-    if (mesh.vertex_normals[v].dot(camera_center - x) <= 0) continue;
-    const Eigen::Vector3d in_camera = cam_from_world_ * x;
-    if (in_camera.z() <= 0) continue;
-    const Eigen::Vector2d pixel = small.Project(in_camera);
-    const int px = static_cast<int>(std::round(pixel.x()));
-    const int py = static_cast<int>(std::round(pixel.y()));
-    if (px < 0 || py < 0 || px >= small.width || py >= small.height) continue;
-    const float rendered = render.depth_at(px, py);
-    if (rendered <= 0 ||
-        in_camera.z() > rendered + options_.occlusion_tolerance) {
-      continue;
+  std::vector<int> seen;
+  std::vector<std::pair<int, double>> in_front;  // Vertex, observed depth.
+  double mean_depth = 0;
+  if (frame.whole_surface) {
+    visible.resize(mesh.num_vertices());
+    std::iota(visible.begin(), visible.end(), 0);
+    seen = visible;
+  } else {
+    const VisibleVertices found =
+        FindVisibleVertices(mesh,
+                            camera_,
+                            cam_from_world_,
+                            options_.visibility_render_width,
+                            options_.occlusion_tolerance);
+    visible = found.vertices;
+    mean_depth = found.mean_depth;
+    const ObservedDepthMap observed(frame, camera_, cam_from_world_);
+    std::vector<double> observed_depth;
+    const std::vector<VertexEvidence> evidence =
+        ClassifyVisibleVertices(mesh,
+                                visible,
+                                frame,
+                                observed,
+                                camera_,
+                                cam_from_world_,
+                                options_.evidence,
+                                &observed_depth);
+    for (size_t i = 0; i < visible.size(); ++i) {
+      if (evidence[i] != VertexEvidence::kHidden) seen.push_back(visible[i]);
+      if (evidence[i] == VertexEvidence::kInFront && observed_depth[i] > 0) {
+        in_front.emplace_back(visible[i], observed_depth[i]);
+      }
     }
-    visible.push_back(v);
-    depth_sum += in_camera.z();
   }
-  if (hold_weights != nullptr) *hold_weights = HoldWeights(visible);
+  if (hold_weights != nullptr) *hold_weights = HoldWeights(seen);
+  if (!in_front.empty() && options_.free_space_weight > 0) {
+    const Eigen::Isometry3d world_from_cam = cam_from_world_.inverse();
+    const int stride = std::max<int>(
+        1, (static_cast<int>(in_front.size()) + max_visible - 1) / max_visible);
+    const int count = (static_cast<int>(in_front.size()) + stride - 1) / stride;
+    ceres::LossFunction* loss = parts->ScaledCauchy(
+        options_.robust_scale, options_.free_space_weight / count);
+    for (size_t i = 0; i < in_front.size(); i += stride) {
+      const auto& [v, depth] = in_front[i];
+      const Eigen::Vector3d in_camera = cam_from_world_ * mesh.vertices[v];
+      const Eigen::Vector3d target =
+          world_from_cam * (in_camera * (depth / in_camera.z()));
+      const Eigen::Vector3d ray =
+          (mesh.vertices[v] - world_from_cam.translation()).normalized();
+      problem.AddResidualBlock(
+          new PointDistanceCost(fit_model_,
+                                &parts->cache,
+                                index,
+                                BodyPoint::Vertex(fit_model_, v),
+                                target,
+                                ray,
+                                0.0,
+                                1.0),
+          loss,
+          blocks);
+    }
+  }
   if (!visible.empty()) {
     // Metres per pixel at the body's depth: pixel residuals in metres.
     const double metres_per_pixel =
-        depth_sum / visible.size() / (0.5 * (camera_.fx + camera_.fy));
+        mean_depth / (0.5 * (camera_.fx + camera_.fy));
     const int stride = std::max<int>(
         1, (static_cast<int>(visible.size()) + max_visible - 1) / max_visible);
     std::vector<int> samples;
@@ -398,7 +403,8 @@ void BodyFitter::AddDataTerms(
             blocks);
       }
     }
-    if (frame.mask_distance != nullptr && options_.silhouette_weight > 0) {
+    if (!frame.whole_surface && frame.mask_distance != nullptr &&
+        options_.silhouette_weight > 0) {
       ceres::LossFunction* loss = parts->ScaledCauchy(
           options_.robust_scale, options_.silhouette_weight / samples.size());
       for (int v : samples) {
@@ -415,7 +421,8 @@ void BodyFitter::AddDataTerms(
             blocks);
       }
     }
-    if (frame.has_keypoints && options_.keypoint_weight > 0) {
+    if (!frame.whole_surface && frame.has_keypoints &&
+        options_.keypoint_weight > 0) {
       ceres::LossFunction* loss =
           parts->ScaledCauchy(options_.robust_scale,
                               options_.keypoint_weight / kNumBody25Keypoints);
@@ -517,10 +524,31 @@ double BodyFitter::FitFrame(const FrameObservation& frame,
   return cost;
 }
 
+double BodyFitter::FacingBias(const FramePose& pose) const {
+  const Eigen::Isometry3d world_from_cam = cam_from_world_.inverse();
+  const Eigen::Vector3d up =
+      (world_from_cam.linear() * Eigen::Vector3d(0, -1, 0)).normalized();
+  Eigen::Vector3d forward =
+      AxisAngleToRotation(pose.pose.data()) * Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d to_camera = world_from_cam.translation() - pose.translation;
+  forward -= forward.dot(up) * up;
+  to_camera -= to_camera.dot(up) * up;
+  if (forward.norm() < 1e-9 || to_camera.norm() < 1e-9) return 1.0;
+  const double cosine = forward.normalized().dot(to_camera.normalized());
+  return 1 + options_.facing_bias * 0.5 * (1 - cosine);
+}
+
 FramePose BodyFitter::AutomaticStart(const FrameObservation& frame,
                                      const PoseVector& body_pose,
                                      const BetasVector& betas) const {
-  CHECK(!frame.points.empty());
+  return AutomaticStartCandidates(frame, body_pose, betas).front().first;
+}
+
+std::vector<std::pair<FramePose, double>> BodyFitter::AutomaticStartCandidates(
+    const FrameObservation& frame,
+    const PoseVector& body_pose,
+    const BetasVector& betas) const {
+  CHECK(frame.usable());
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const Eigen::Vector3d& p : frame.points) centroid += p;
   centroid /= frame.points.size();
@@ -528,8 +556,15 @@ FramePose BodyFitter::AutomaticStart(const FrameObservation& frame,
   const Eigen::Vector3d up =
       (world_from_cam.linear() * Eigen::Vector3d(0, -1, 0)).normalized();
   const Eigen::Vector3d view =
-      (centroid - world_from_cam.translation()).normalized();
-  Eigen::Vector3d forward = -(view - view.dot(up) * up);
+      frame.whole_surface
+          ? Eigen::Vector3d::Zero()
+          : Eigen::Vector3d(
+                (centroid - world_from_cam.translation()).normalized());
+  Eigen::Vector3d forward =
+      frame.whole_surface
+          ? -(world_from_cam.linear() * Eigen::Vector3d::UnitZ())
+          : Eigen::Vector3d(-view);
+  forward -= forward.dot(up) * up;
   if (forward.norm() < 1e-6) forward = up.unitOrthogonal();
   forward.normalize();
   Eigen::Matrix3d facing;  // Body axes (left, up, forward) in the world.
@@ -547,48 +582,72 @@ FramePose BodyFitter::AutomaticStart(const FrameObservation& frame,
                    false,
                    &rest_state);
   const Eigen::Vector3d pelvis = rest_state.joint[0];
-  // The visible surface lies in front of the body's axis.
-  const Eigen::Vector3d body_center = centroid + 0.08 * view;
+  // Placements: the visible surface lies in front of the body's axis; when
+  // the cloud is shorter than the body (legs out of view), its top is the
+  // top of the head.
+  std::vector<Eigen::Vector3d> placements = {centroid + 0.08 * view - pelvis};
+  double cloud_top = -std::numeric_limits<double>::infinity();
+  double cloud_bottom = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& p : frame.points) {
+    cloud_top = std::max(cloud_top, p.dot(up));
+    cloud_bottom = std::min(cloud_bottom, p.dot(up));
+  }
+  double body_top = -std::numeric_limits<double>::infinity();
+  double body_bottom = std::numeric_limits<double>::infinity();
+  for (int v = 0; v < fit_model_.num_vertices(); ++v) {
+    const double height = fit_model_.ShapedVertex(v, betas.data()).y();
+    body_top = std::max(body_top, height);
+    body_bottom = std::min(body_bottom, height);
+  }
+  if (cloud_top - cloud_bottom < 0.8 * (body_top - body_bottom)) {
+    Eigen::Vector3d top_aligned = placements[0];
+    top_aligned += (cloud_top - (top_aligned.dot(up) + body_top)) * up;
+    placements.push_back(top_aligned);
+  }
 
-  FramePose best;
-  double best_cost = std::numeric_limits<double>::infinity();
-  const int candidates = std::max(1, options_.num_yaw_candidates);
-  for (int k = 0; k < candidates; ++k) {
-    const double yaw = 2.0 * M_PI * k / candidates;
+  const int yaws = std::max(1, options_.num_yaw_candidates);
+  const int count = yaws * static_cast<int>(placements.size());
+  std::vector<std::pair<FramePose, double>> candidates(count);
+  ParallelFor(0, count, [&](int64_t c) {
+    const int k = static_cast<int>(c % yaws);
+    const double yaw = 2.0 * M_PI * k / yaws;
     const Eigen::AngleAxisd orientation(
         Eigen::AngleAxisd(yaw, up).toRotationMatrix() * facing);
     FramePose candidate;
     candidate.pose = body_pose;
     candidate.pose.head<3>() = orientation.angle() * orientation.axis();
-    candidate.translation = body_center - pelvis;
+    candidate.translation = placements[c / yaws];
     BetasVector candidate_betas = betas;
-    const double cost = FitFrame(frame,
-                                 {},
-                                 options_.search_outer_iterations,
-                                 options_.search_inner_iterations,
-                                 options_.search_outer_iterations,
-                                 false,
-                                 0,
-                                 &candidate,
-                                 &candidate_betas);
+    FitFrame(frame,
+             {},
+             options_.search_outer_iterations,
+             options_.search_inner_iterations,
+             options_.search_outer_iterations,
+             false,
+             1,
+             &candidate,
+             &candidate_betas);
+    const double score = Assess(frame, candidate, betas).score;
+    // A mesh has no camera to face.
+    const double bias = frame.whole_surface ? 1.0 : FacingBias(candidate);
     if (options_.verbose) {
       VLOG(1) << frame.name << ": start yaw " << yaw * 180 / M_PI
-              << " deg, cost " << cost;
+              << " deg, placement " << c / yaws << ", score " << score;
     }
-    const double biased =
-        cost * (1 + options_.facing_bias * 0.5 * (1 - std::cos(yaw)));
-    if (biased < best_cost) {
-      best_cost = biased;
-      best = candidate;
-    }
-  }
-  return best;
+    candidates[c] = {candidate, score * bias};
+  });
+  std::stable_sort(
+      candidates.begin(), candidates.end(), [](const auto& a, const auto& b) {
+        return a.second < b.second;
+      });
+  return candidates;
 }
 
 double BodyFitter::FitRms(const FrameObservation& frame,
                           const FramePose& pose,
                           const BetasVector& betas,
-                          double* inlier_fraction) const {
+                          double* near_fraction) const {
+  if (!frame.usable()) return std::numeric_limits<double>::infinity();
   BodyState state;
   ComputeBodyState(fit_model_,
                    pose.pose.data(),
@@ -605,12 +664,12 @@ double BodyFitter::FitRms(const FrameObservation& frame,
       options_.clothing_aware && options_.clothing_margin > 0
           ? options_.clothing_margin
           : std::numeric_limits<double>::infinity();
-  const double inlier_distance =
+  const double near_distance =
       options_.clothing_margin > 0 ? options_.clothing_margin : 0.03;
-  int inliers = 0;
+  int near = 0;
   for (const Eigen::Vector3d& p : frame.points) {
     const double signed_distance = field.SignedDistance(p);
-    inliers += std::abs(signed_distance) <= inlier_distance;
+    near += std::abs(signed_distance) <= near_distance;
     const double d = signed_distance < 0
                          ? -signed_distance
                          : std::min(signed_distance, outside_limit);
@@ -620,15 +679,76 @@ double BodyFitter::FitRms(const FrameObservation& frame,
       1,
       static_cast<size_t>(
           std::ceil(options_.fit_error_fraction * squared.size())));
-  if (inlier_fraction != nullptr) {
-    *inlier_fraction =
-        static_cast<double>(inliers) / std::max<size_t>(1, squared.size());
+  if (near_fraction != nullptr) {
+    *near_fraction = static_cast<double>(near) / frame.points.size();
   }
   std::nth_element(
       squared.begin(), squared.begin() + (count - 1), squared.end());
   double sum = 0;
   for (size_t i = 0; i < count; ++i) sum += squared[i];
   return std::sqrt(sum / count);
+}
+
+FrameAssessment BodyFitter::Assess(const FrameObservation& frame,
+                                   const FramePose& pose,
+                                   const BetasVector& betas) const {
+  FrameAssessment assessment;
+  if (!frame.usable()) return assessment;
+  assessment.fit_rms = FitRms(frame, pose, betas, &assessment.near_fraction);
+  BodyState state;
+  ComputeBodyState(fit_model_,
+                   pose.pose.data(),
+                   pose.translation.data(),
+                   betas.data(),
+                   false,
+                   &state);
+  TriangleMesh mesh = MeshOf(body_, PosedVertices(fit_model_, state));
+  std::vector<int> seen;
+  if (frame.whole_surface) {
+    seen.resize(mesh.num_vertices());
+    std::iota(seen.begin(), seen.end(), 0);
+    assessment.evidence.visible = mesh.num_vertices();
+    assessment.evidence.explained = mesh.num_vertices();
+    assessment.valid = assessment.fit_rms <= options_.max_fit_rms;
+    assessment.score = assessment.fit_rms;
+  } else {
+    mesh.ComputeVertexNormals();
+    const VisibleVertices visible =
+        FindVisibleVertices(mesh,
+                            camera_,
+                            cam_from_world_,
+                            options_.visibility_render_width,
+                            options_.occlusion_tolerance);
+    const ObservedDepthMap observed(frame, camera_, cam_from_world_);
+    const std::vector<VertexEvidence> evidence =
+        ClassifyVisibleVertices(mesh,
+                                visible.vertices,
+                                frame,
+                                observed,
+                                camera_,
+                                cam_from_world_,
+                                options_.evidence);
+    for (size_t i = 0; i < evidence.size(); ++i) {
+      if (evidence[i] != VertexEvidence::kHidden) {
+        seen.push_back(visible.vertices[i]);
+      }
+    }
+    const BodyEvidence& counts = assessment.evidence = CountEvidence(evidence);
+    assessment.valid =
+        counts.visible >= options_.min_visible_vertices &&
+        counts.in_front_fraction() <= options_.max_in_front_fraction &&
+        counts.explained_fraction() >= options_.min_explained_fraction &&
+        assessment.near_fraction >= options_.min_near_fraction;
+    // A tenth of the body in front costs 5 mm, half of it unexplained 1 cm.
+    assessment.score = assessment.fit_rms + 0.05 * counts.in_front_fraction() +
+                       0.02 * (1 - counts.explained_fraction());
+  }
+  const std::array<double, kNumJoints> seen_fraction = SeenFractions(seen);
+  for (int j = 0; j < kNumJoints; ++j) {
+    assessment.observed[j] =
+        seen_fraction[j] >= options_.occluded_visible_fraction;
+  }
+  return assessment;
 }
 
 void BodyFitter::FitJointly(const std::vector<FrameObservation>& frames,
@@ -711,6 +831,86 @@ void BodyFitter::FitJointly(const std::vector<FrameObservation>& frames,
   }
 }
 
+std::pair<FramePose, FrameAssessment> BodyFitter::Track(
+    const FrameObservation& frame,
+    const FramePose& start,
+    bool fit_shape,
+    BetasVector* betas) const {
+  FramePose pose = start;
+  FitFrame(frame,
+           {},
+           options_.outer_iterations,
+           options_.inner_iterations,
+           1,
+           fit_shape,
+           0,
+           &pose,
+           betas);
+  return {pose, Assess(frame, pose, *betas)};
+}
+
+bool BodyFitter::Recover(const FrameObservation& frame,
+                         const FramePose& tracked,
+                         const BetasVector& betas,
+                         std::pair<FramePose, FrameAssessment>* current) const {
+  // Starts at the tracked placement: the natural pose and the library.
+  std::vector<FramePose> starts;
+  FramePose natural = tracked;
+  natural.pose.tail<kNumBodyPoseParameters>() =
+      NaturalPose().tail<kNumBodyPoseParameters>();
+  starts.push_back(natural);
+  if (options_.use_pose_library) {
+    for (const LibraryPose& library : PoseLibrary()) {
+      FramePose start = tracked;
+      start.pose.tail<kNumBodyPoseParameters>() =
+          library.pose.tail<kNumBodyPoseParameters>();
+      starts.push_back(start);
+    }
+  }
+  std::vector<std::pair<FramePose, double>> candidates(starts.size());
+  ParallelFor(0, static_cast<int64_t>(starts.size()), [&](int64_t s) {
+    FramePose pose = starts[s];
+    BetasVector scratch = betas;
+    FitFrame(frame,
+             {},
+             options_.search_outer_iterations,
+             options_.search_inner_iterations,
+             1,
+             false,
+             1,
+             &pose,
+             &scratch);
+    candidates[s] = {pose, Assess(frame, pose, betas).score};
+  });
+  // And the automatic start (all orientations) with the natural pose.
+  const std::vector<std::pair<FramePose, double>> automatic =
+      AutomaticStartCandidates(frame, NaturalPose(), betas);
+  candidates.push_back(automatic.front());
+  const auto best = std::min_element(
+      candidates.begin(), candidates.end(), [](const auto& a, const auto& b) {
+        return a.second < b.second;
+      });
+  BetasVector scratch = betas;
+  std::pair<FramePose, FrameAssessment> recovered =
+      Track(frame, best->first, false, &scratch);
+  if (options_.verbose) {
+    LOG(INFO) << frame.name << ": recovery from "
+              << (best - candidates.begin() == 0 ? std::string("natural pose")
+                  : best - candidates.begin() <=
+                          static_cast<int>(PoseLibrary().size())
+                      ? "library pose " +
+                            PoseLibrary()[best - candidates.begin() - 1].name
+                      : std::string("automatic start"))
+              << ": score " << 1e3 * current->second.score << " -> "
+              << 1e3 * recovered.second.score << " mm";
+  }
+  if (recovered.second.score < current->second.score) {
+    *current = recovered;
+    return true;
+  }
+  return false;
+}
+
 BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
                               const FramePose* first_pose,
                               const Eigen::VectorXd& initial_betas) const {
@@ -721,106 +921,207 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
   for (int b = 0; b < std::min<int>(kFitBetas, initial_betas.size()); ++b) {
     betas[b] = initial_betas[b];
   }
+  BodyFitResult result;
+  std::vector<int> usable;  // Frames with points, in order.
+  for (int f = 0; f < num_frames; ++f) {
+    if (frames[f].usable()) {
+      usable.push_back(f);
+    } else {
+      ++result.num_skipped;
+      LOG(WARNING) << frames[f].name << ": skipped ("
+                   << (frames[f].skip_reason.empty() ? "no points"
+                                                     : frames[f].skip_reason)
+                   << "); marked invalid";
+    }
+  }
   std::vector<FramePose> poses(num_frames);
-  std::vector<double> rms(num_frames, 0.0);
-  std::vector<bool> valid(num_frames, true);
-
-  const auto track = [&](int f, const FramePose& from, bool fit_shape) {
-    FramePose pose = from;
-    FitFrame(frames[f],
-             {},
-             options_.outer_iterations,
-             options_.inner_iterations,
-             1,
-             fit_shape,
-             0,
-             &pose,
-             &betas);
-    return pose;
+  std::vector<FrameAssessment> assessed(num_frames);
+  if (usable.empty()) {
+    LOG(WARNING) << "no frame has points to fit the body to";
+    result.poses.poses.assign(num_frames, NaturalPose());
+    result.poses.translations.assign(num_frames, Eigen::Vector3d::Zero());
+    result.poses.betas = betas.head(std::max(1, fit_model_.num_active_betas()));
+    result.valid.assign(num_frames, false);
+    result.fit_rms.assign(num_frames, std::numeric_limits<double>::infinity());
+    result.evidence.assign(num_frames, BodyEvidence());
+    result.near_fraction.assign(num_frames, 0.0);
+    result.observed.assign(num_frames, std::array<bool, kNumJoints>{});
+    return result;
+  }
+  const int num_usable = static_cast<int>(usable.size());
+  const auto progress = [&](int u, const char* stage, double seconds) {
+    if (!options_.verbose) return;
+    const int f = usable[u];
+    LOG(INFO) << stage << " frame " << u + 1 << "/" << num_usable << " ("
+              << frames[f].name << "): fit rms " << 1e3 * assessed[f].fit_rms
+              << " mm, explained "
+              << static_cast<int>(std::round(
+                     100 * assessed[f].evidence.explained_fraction()))
+              << "%, in front "
+              << static_cast<int>(
+                     std::round(100 * assessed[f].evidence.in_front_fraction()))
+              << "%, points near "
+              << static_cast<int>(std::round(100 * assessed[f].near_fraction))
+              << "%" << (assessed[f].valid ? "" : " (invalid)") << ", "
+              << seconds << " s";
   };
 
-  // Frame 0.
-  FramePose first = first_pose != nullptr
-                        ? *first_pose
-                        : AutomaticStart(frames[0], NaturalPose(), betas);
-  poses[0] = track(0, first, false);
-  if (options_.fit_shape) poses[0] = track(0, poses[0], true);
-  rms[0] = FitRms(frames[0], poses[0], betas);
-  BodyFitResult result;
-  result.first_frame_seconds = Seconds(start);
-  if (options_.verbose) {
-    LOG(INFO) << "frame 1/" << num_frames << " (" << frames[0].name
-              << "): fit rms " << 1e3 * rms[0] << " mm, "
-              << result.first_frame_seconds << " s";
+  // First usable frame: the user's start, or the automatic start; a
+  // runner-up facing the other way that scores nearly as well is tracked
+  // over the first frames too and the better hypothesis kept.
+  const int f0 = usable[0];
+  std::vector<FramePose> first_starts;
+  if (first_pose != nullptr) {
+    first_starts.push_back(*first_pose);
+  } else {
+    const std::vector<std::pair<FramePose, double>> candidates =
+        AutomaticStartCandidates(frames[f0], NaturalPose(), betas);
+    first_starts.push_back(candidates[0].first);
+    if (options_.front_back_frames > 0) {
+      for (size_t c = 1; c < candidates.size(); ++c) {
+        if (candidates[c].second >
+            options_.front_back_ratio * candidates[0].second) {
+          break;
+        }
+        const Eigen::Matrix3d a =
+            AxisAngleToRotation(candidates[0].first.pose.data());
+        const Eigen::Matrix3d b =
+            AxisAngleToRotation(candidates[c].first.pose.data());
+        if (Eigen::AngleAxisd(a.transpose() * b).angle() > 120 * kDegree) {
+          first_starts.push_back(candidates[c].first);
+          break;
+        }
+      }
+    }
   }
-
-  // Tracking: each frame from the last good one (extrapolated with the
-  // motion between the two frames before, when both are good); failures
-  // re-initialised.
-  int last_good = rms[0] <= options_.max_fit_rms ? 0 : -1;
-  double rms_sum = rms[0];
-  for (int f = 1; f < num_frames; ++f) {
-    const auto frame_start = std::chrono::steady_clock::now();
-    const FramePose& from = poses[last_good >= 0 ? last_good : f - 1];
-    FramePose predicted = from;
-    if (last_good == f - 1 && f >= 2 && rms[f - 2] <= options_.max_fit_rms) {
-      predicted.pose += poses[f - 1].pose - poses[f - 2].pose;
-      predicted.translation +=
-          poses[f - 1].translation - poses[f - 2].translation;
-    }
-    poses[f] = track(f, predicted, false);
-    rms[f] = FitRms(frames[f], poses[f], betas);
-    const double reinit_rms =
-        std::max(options_.reinit_min_rms, options_.reinit_factor * rms_sum / f);
-    if (rms[f] > reinit_rms) {
-      // First the natural body pose at the tracked placement, then the full
-      // automatic start.
-      FramePose natural = poses[f];
-      natural.pose.tail<kNumBodyPoseParameters>() =
-          NaturalPose().tail<kNumBodyPoseParameters>();
-      // (pose, fit error) of each retry.
-      std::vector<std::pair<FramePose, double>> retries;
-      const FramePose from_natural = track(f, natural, false);
-      retries.emplace_back(from_natural,
-                           FitRms(frames[f], from_natural, betas));
-      if (retries[0].second > reinit_rms) {
-        const FramePose automatic =
-            track(f, AutomaticStart(frames[f], NaturalPose(), betas), false);
-        retries.emplace_back(automatic, FitRms(frames[f], automatic, betas));
-      }
-      for (const auto& [retry, retry_rms] : retries) {
-        if (options_.verbose) {
-          LOG(INFO) << frames[f].name << ": fit rms " << 1e3 * rms[f]
-                    << " mm above " << 1e3 * reinit_rms
-                    << " mm, re-initialised: " << 1e3 * retry_rms << " mm";
+  // Tracks usable frames [0, end) forward from `first`; returns the summed
+  // score.
+  const auto forward =
+      [&](const FramePose& first, int end, BetasVector* track_betas) {
+        double score_sum = 0;
+        double rms_sum = 0;
+        int last_good = -1;
+        for (int u = 0; u < end; ++u) {
+          const auto frame_start = std::chrono::steady_clock::now();
+          const int f = usable[u];
+          FramePose predicted = first;
+          if (u > 0) {
+            const int from = usable[last_good >= 0 ? last_good : u - 1];
+            predicted = poses[from];
+            if (last_good == u - 1 && u >= 2 && assessed[usable[u - 2]].valid) {
+              predicted.pose +=
+                  poses[usable[u - 1]].pose - poses[usable[u - 2]].pose;
+              predicted.translation += poses[usable[u - 1]].translation -
+                                       poses[usable[u - 2]].translation;
+            }
+          }
+          std::pair<FramePose, FrameAssessment> tracked =
+              Track(frames[f], predicted, false, track_betas);
+          if (u == 0 && options_.fit_shape) {
+            tracked = Track(frames[f], tracked.first, true, track_betas);
+          }
+          const double reinit_rms =
+              u == 0 ? std::numeric_limits<double>::infinity()
+                     : std::max(options_.reinit_min_rms,
+                                options_.reinit_factor * rms_sum / u);
+          if (u > 0 &&
+              (!tracked.second.valid || tracked.second.fit_rms > reinit_rms)) {
+            if (options_.verbose) {
+              LOG(INFO) << frames[f].name << ": tracking poor (fit rms "
+                        << 1e3 * tracked.second.fit_rms << " mm, limit "
+                        << 1e3 * reinit_rms << " mm"
+                        << (tracked.second.valid ? "" : ", invalid")
+                        << "), recovering";
+            }
+            if (Recover(frames[f], tracked.first, *track_betas, &tracked)) {
+              ++result.num_recovered;
+            }
+          }
+          poses[f] = tracked.first;
+          assessed[f] = tracked.second;
+          rms_sum += assessed[f].fit_rms;
+          score_sum += assessed[f].score;
+          if (assessed[f].valid) last_good = u;
+          progress(u, "tracking", Seconds(frame_start));
         }
-        if (retry_rms < rms[f]) {
-          poses[f] = retry;
-          rms[f] = retry_rms;
-        }
-      }
-    }
-    rms_sum += rms[f];
-    if (rms[f] <= options_.max_fit_rms) last_good = f;
+        return score_sum;
+      };
+  const int front_back_end = std::min(num_usable, options_.front_back_frames);
+  if (first_starts.size() > 1 && front_back_end > 1) {
+    BetasVector betas_a = betas, betas_b = betas;
+    // The facing prior still applies: a sequence must fit clearly better to
+    // be seen from the back.
+    const double score_a = forward(first_starts[0], front_back_end, &betas_a) *
+                           FacingBias(first_starts[0]);
+    const double score_b = forward(first_starts[1], front_back_end, &betas_b) *
+                           FacingBias(first_starts[1]);
     if (options_.verbose) {
-      LOG(INFO) << "frame " << f + 1 << "/" << num_frames << " ("
-                << frames[f].name << "): fit rms " << 1e3 * rms[f] << " mm, "
-                << Seconds(frame_start) << " s";
+      LOG(INFO) << "front/back: the first " << front_back_end
+                << " frames score " << 1e3 * score_a << " facing one way and "
+                << 1e3 * score_b << " the other";
+    }
+    if (score_a <= score_b)
+      first_starts.resize(1);
+    else
+      first_starts.erase(first_starts.begin());
+  }
+  result.num_recovered = 0;
+  forward(first_starts[0], num_usable, &betas);
+  result.first_frame_seconds = Seconds(start);
+
+  // Backward pass: a frame that is still poor is tracked from the next
+  // frame, which recovers a run lost going forward from its far end.
+  if (options_.backward_pass) {
+    std::vector<double> rms_sorted;
+    for (int f : usable) rms_sorted.push_back(assessed[f].fit_rms);
+    std::nth_element(rms_sorted.begin(),
+                     rms_sorted.begin() + rms_sorted.size() / 2,
+                     rms_sorted.end());
+    const double poor_rms =
+        std::max(options_.reinit_min_rms,
+                 options_.reinit_factor * rms_sorted[rms_sorted.size() / 2]);
+    for (int u = num_usable - 2; u >= 0; --u) {
+      const int f = usable[u];
+      const int next = usable[u + 1];
+      if (assessed[f].valid && assessed[f].fit_rms <= poor_rms) continue;
+      if (!assessed[next].valid) continue;
+      FramePose predicted = poses[next];
+      if (u + 2 < num_usable && assessed[usable[u + 2]].valid) {
+        predicted.pose += poses[next].pose - poses[usable[u + 2]].pose;
+        predicted.translation +=
+            poses[next].translation - poses[usable[u + 2]].translation;
+      }
+      BetasVector scratch = betas;
+      const std::pair<FramePose, FrameAssessment> backward =
+          Track(frames[f], predicted, false, &scratch);
+      const bool better = backward.second.score < assessed[f].score;
+      if (options_.verbose) {
+        LOG(INFO) << frames[f].name << ": backward pass, score "
+                  << 1e3 * assessed[f].score << " -> "
+                  << 1e3 * backward.second.score << " mm"
+                  << (better ? " (kept)" : "");
+      }
+      if (better) {
+        poses[f] = backward.first;
+        assessed[f] = backward.second;
+        ++result.num_recovered;
+      }
     }
   }
 
-  // Refinement: every frame against its tracked neighbours, in parallel.
-  if (options_.refine_in_parallel && num_frames > 1 &&
+  // Refinement: every frame against its valid neighbours, in parallel.
+  if (options_.refine_in_parallel && num_usable > 1 &&
       options_.refine_outer_iterations > 0) {
     const std::vector<FramePose> tracked = poses;
-    const std::vector<double> tracked_rms = rms;
-    ParallelFor(0, num_frames, [&](int64_t f) {
+    const std::vector<FrameAssessment> tracked_assessed = assessed;
+    ParallelFor(0, num_usable, [&](int64_t u) {
+      const int f = usable[u];
       std::vector<const FramePose*> neighbors;
-      if (f > 0 && tracked_rms[f - 1] <= options_.max_fit_rms) {
-        neighbors.push_back(&tracked[f - 1]);
+      if (u > 0 && tracked_assessed[usable[u - 1]].valid) {
+        neighbors.push_back(&tracked[usable[u - 1]]);
       }
-      if (f + 1 < num_frames && tracked_rms[f + 1] <= options_.max_fit_rms) {
-        neighbors.push_back(&tracked[f + 1]);
+      if (u + 1 < num_usable && tracked_assessed[usable[u + 1]].valid) {
+        neighbors.push_back(&tracked[usable[u + 1]]);
       }
       FramePose pose = tracked[f];
       BetasVector frame_betas = betas;
@@ -833,48 +1134,65 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
                1,
                &pose,
                &frame_betas);
-      const double refined_rms = FitRms(frames[f], pose, betas);
-      if (refined_rms < tracked_rms[f] + 1e-3) {
+      const FrameAssessment refined = Assess(frames[f], pose, betas);
+      if (refined.score < tracked_assessed[f].score + 1e-3) {
         poses[f] = pose;
-        rms[f] = refined_rms;
+        assessed[f] = refined;
       }
     });
   }
 
-  // Joint pass: all frames that fit and the shared shape.
+  // Joint pass: all valid frames and the shared shape.
   if (options_.joint_pass) {
-    std::vector<bool> use(num_frames);
-    for (int f = 0; f < num_frames; ++f) {
-      use[f] = rms[f] <= options_.max_fit_rms;
-    }
+    std::vector<bool> use(num_frames, false);
+    for (int f : usable) use[f] = assessed[f].valid;
     FitJointly(frames, use, &poses, &betas);
   }
-  std::vector<double> inliers(num_frames, 0.0);
-  ParallelFor(0, num_frames, [&](int64_t f) {
-    rms[f] = FitRms(frames[f], poses[f], betas, &inliers[f]);
+  ParallelFor(0, num_usable, [&](int64_t u) {
+    assessed[usable[u]] = Assess(frames[usable[u]], poses[usable[u]], betas);
   });
 
+  // Skipped frames: the pose of the nearest usable frame (invalid anyway).
+  for (int f = 0, u = 0; f < num_frames; ++f) {
+    while (u + 1 < num_usable &&
+           std::abs(usable[u + 1] - f) <= std::abs(usable[u] - f))
+      ++u;
+    if (!frames[f].usable()) poses[f] = poses[usable[u]];
+  }
   result.poses.poses.resize(num_frames);
   result.poses.translations.resize(num_frames);
+  result.valid.resize(num_frames);
+  result.fit_rms.resize(num_frames);
+  result.evidence.resize(num_frames);
+  result.near_fraction.resize(num_frames);
+  result.observed.resize(num_frames);
   for (int f = 0; f < num_frames; ++f) {
     result.poses.poses[f] = poses[f].pose;
     result.poses.translations[f] = poses[f].translation;
-    valid[f] = rms[f] <= options_.max_fit_rms &&
-               inliers[f] >= options_.min_inlier_fraction;
-    if (!valid[f]) {
+    result.valid[f] = frames[f].usable() && assessed[f].valid;
+    result.fit_rms[f] = frames[f].usable()
+                            ? assessed[f].fit_rms
+                            : std::numeric_limits<double>::infinity();
+    result.evidence[f] = assessed[f].evidence;
+    result.near_fraction[f] = assessed[f].near_fraction;
+    result.observed[f] = assessed[f].observed;
+    if (frames[f].usable() && !result.valid[f]) {
+      const BodyEvidence& e = assessed[f].evidence;
       LOG(WARNING) << frames[f].name << ": could not be fitted (fit rms "
-                   << 1e3 * rms[f] << " mm, limit "
-                   << 1e3 * options_.max_fit_rms << " mm; " << 100 * inliers[f]
-                   << "% of the points near the body, "
-                   << "minimum " << 100 * options_.min_inlier_fraction
-                   << "%); marked invalid";
+                   << 1e3 * assessed[f].fit_rms << " mm; " << e.visible
+                   << " visible body vertices, " << 100 * e.explained_fraction()
+                   << "% explained (minimum "
+                   << 100 * options_.min_explained_fraction << "%), "
+                   << 100 * e.in_front_fraction()
+                   << "% in front of the observation (maximum "
+                   << 100 * options_.max_in_front_fraction << "%), "
+                   << 100 * assessed[f].near_fraction
+                   << "% of the points near it (minimum "
+                   << 100 * options_.min_near_fraction << "%)); marked invalid";
     }
   }
   const int num_betas = std::max(1, fit_model_.num_active_betas());
   result.poses.betas = betas.head(num_betas);
-  result.valid = valid;
-  result.fit_rms = rms;
-  result.inlier_fraction = inliers;
   result.total_seconds = Seconds(start);
   return result;
 }

@@ -46,6 +46,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -55,6 +56,8 @@
 #include "pina_ceres/geometry/camera.h"
 #include "pina_ceres/init/body_fit_model.h"
 #include "pina_ceres/init/body_fit_residuals.h"
+#include "pina_ceres/init/body_visibility.h"
+#include "pina_ceres/init/frame_observation.h"
 #include "pina_ceres/init/keypoints.h"
 #include "pina_ceres/init/pose_prior.h"
 #include "pina_ceres/io/image_io.h"
@@ -127,55 +130,79 @@ struct BodyFitOptions {
   bool refine_in_parallel = true;
   bool joint_pass = true;
   // A frame whose fit error (FitRms) exceeds max(reinit_min_rms,
-  // reinit_factor x the mean of the frames tracked so far) is re-initialised
-  // (from the natural pose, then by the yaw search); above max_fit_rms it is
-  // invalid.
+  // reinit_factor x the mean of the frames tracked so far), or that fails the
+  // validity test below, is recovered: short fits from the natural pose, from
+  // every PoseLibrary() pose at the tracked placement and from the automatic
+  // start, the best by FrameAssessment::score fitted fully; then a backward
+  // pass re-tracks every frame that is still poor from the next good one.
   double reinit_min_rms = 0.008;
   double reinit_factor = 1.5;
+  bool use_pose_library = true;
+  bool backward_pass = true;
+  // Front/back: when the automatic start's runner-up faces the other way
+  // (more than 120 degrees apart) and scores within this factor of the best,
+  // both are tracked over the first front_back_frames frames and the
+  // hypothesis with the lower summed score is kept (0 frames: off).
+  double front_back_ratio = 1.25;
+  int front_back_frames = 4;
+
+  // Evidence of the visible body in the observation (init/body_visibility.h)
+  // and the free-space term: visible body vertices in front of the observed
+  // surface are pulled back to it along their camera ray.
+  EvidenceOptions evidence;
+  double free_space_weight = 0.5;
+  // Validity: a frame is valid when the fitted body lies inside the
+  // observation (at most max_in_front_fraction of its visible vertices in
+  // front of the observed surface or outside the mask) and explains part of
+  // it (at least min_explained_fraction of the visible vertices, and
+  // min_visible_vertices visible at all). Loose clothing only hides body
+  // parts, so it does not make a frame invalid; but some of the observed
+  // points must lie near the body (min_near_fraction of them within
+  // clothing_margin), or a body pressed against a wall of points would pass.
+  // Whole-surface observations (meshes) use the fit error: FitRms <=
+  // max_fit_rms.
+  double max_in_front_fraction = 0.15;
+  double min_explained_fraction = 0.08;
+  double min_near_fraction = 0.1;
+  int min_visible_vertices = 60;
   double max_fit_rms = 0.03;
-  // ... and at least this fraction of the observed points must lie within
-  // clothing_margin of the body surface (otherwise the capped distances of a
-  // body placed in a cloud it does not explain would look acceptable).
-  double min_inlier_fraction = 0.35;
+  // FitRms: the fit_error_fraction closest observed points.
   double fit_error_fraction = 0.9;
   int num_threads = 0;  // 0: NumThreads().
   bool verbose = true;  // Progress and per-frame errors on LOG(INFO).
 };
-
-// One frame's observation, in the world frame.
-struct FrameObservation {
-  std::string name;  // For messages (the depth file).
-  std::vector<Eigen::Vector3d> points;
-  std::shared_ptr<const MaskDistanceMap> mask_distance;
-  bool has_keypoints = false;
-  Keypoints2d keypoints;
-};
-
-// Back-projected depth (camera frame) to an observation: up to `max_points`
-// points drawn without replacement (deterministic for `seed`) moved to the
-// world frame, and the distance transform of `mask` (or, when null, of the
-// pixels with a valid depth). Throws InputError naming `name` for a frame
-// without points.
-FrameObservation MakeFrameObservation(
-    const std::string& name,
-    const std::vector<Eigen::Vector3d>& points_in_camera,
-    const std::vector<Eigen::Vector2i>& pixels,
-    const Image<uint8_t>* mask,
-    const CameraIntrinsics& camera,
-    const Eigen::Isometry3d& cam_from_world,
-    int max_points,
-    uint64_t seed);
 
 struct FramePose {
   PoseVector pose = PoseVector::Zero();
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();
 };
 
+// How well a pose explains a frame.
+struct FrameAssessment {
+  double fit_rms = 0;        // FitRms, metres.
+  double near_fraction = 0;  // Observed points near the body (FitRms).
+  BodyEvidence evidence;
+  // Per joint: its body part is seen (not hidden, inside the image) — a
+  // joint whose subtree shows less than occluded_visible_fraction is not.
+  std::array<bool, kNumJoints> observed{};
+  bool valid = false;
+  // Lower is better; compares candidate poses of one frame: the fit error
+  // plus penalties for body in front of the observation and for little of
+  // the body explained.
+  double score = std::numeric_limits<double>::infinity();
+};
+
 struct BodyFitResult {
   PoseSequence poses;  // betas: kFitBetas values (or the model's count).
   std::vector<bool> valid;
   std::vector<double> fit_rms;  // Metres, observed points to the body.
-  std::vector<double> inlier_fraction;
+  std::vector<BodyEvidence> evidence;
+  std::vector<double> near_fraction;  // FrameAssessment::near_fraction.
+  // Per frame and joint (see FrameAssessment::observed); all false for a
+  // skipped frame.
+  std::vector<std::array<bool, kNumJoints>> observed;
+  int num_skipped = 0;    // Unusable frames (FrameObservation::usable()).
+  int num_recovered = 0;  // Frames a recovery or the backward pass improved.
   double first_frame_seconds = 0;
   double total_seconds = 0;
 };
@@ -200,6 +227,22 @@ class BodyFitter {
   FramePose AutomaticStart(const FrameObservation& frame,
                            const PoseVector& body_pose,
                            const BetasVector& betas) const;
+  // All candidates of the automatic start after their short fits, best
+  // first by score (with the facing bias). Placements: the body's pelvis at
+  // the cloud's centre and, when the cloud is shorter than the body (legs out
+  // of view, a crouch), the body's top at the cloud's top; times
+  // num_yaw_candidates rotations about the vertical. In parallel.
+  std::vector<std::pair<FramePose, double>> AutomaticStartCandidates(
+      const FrameObservation& frame,
+      const PoseVector& body_pose,
+      const BetasVector& betas) const;
+  // 1 + facing_bias (1 - cos(angle)) / 2 for the angle between the body's
+  // forward direction and the direction to the camera, about the vertical.
+  double FacingBias(const FramePose& pose) const;
+  // The fit error, the evidence, the observed joints, validity and score.
+  FrameAssessment Assess(const FrameObservation& frame,
+                         const FramePose& pose,
+                         const BetasVector& betas) const;
   // Fits one frame in place; `neighbors` (may be empty) are held fixed and
   // pull through temporal smoothness; joints the camera cannot see are held
   // towards the start `pose` (no neighbours) or the neighbours' mean
@@ -224,12 +267,12 @@ class BodyFitter {
   // body over the fit_error_fraction closest points (flying pixels), with
   // distances outside the body capped at clothing_margin when clothing_aware
   // (loose clothing).
-  // `inlier_fraction` (may be null): the fraction of the points within
+  // `near_fraction` (may be null): the fraction of the points within
   // clothing_margin of the surface.
   double FitRms(const FrameObservation& frame,
                 const FramePose& pose,
                 const BetasVector& betas,
-                double* inlier_fraction = nullptr) const;
+                double* near_fraction = nullptr) const;
   // The occluded-joint hold weights FitFrame gives `frame`'s joints at
   // `pose` and `betas` (per joint; BodyFitOptions::occluded_hold_weight),
   // decided by the same visibility render as the fit (for tests and
@@ -258,9 +301,24 @@ class BodyFitter {
                     BetasVector* betas,
                     ProblemParts* parts,
                     std::array<double, kNumJoints>* hold_weights) const;
+  // Per joint, the fraction of its subtree's vertices among `seen_vertices`.
+  std::array<double, kNumJoints> SeenFractions(
+      const std::vector<int>& seen_vertices) const;
   std::array<double, kNumJoints> HoldWeights(
-      const std::vector<int>& visible_vertices) const;
+      const std::vector<int>& seen_vertices) const;
   void AddPrior(FramePose* pose, ProblemParts* parts) const;
+  // Fits frame f from `start` (tracking schedule); with its assessment.
+  std::pair<FramePose, FrameAssessment> Track(const FrameObservation& frame,
+                                              const FramePose& start,
+                                              bool fit_shape,
+                                              BetasVector* betas) const;
+  // Short fits from the natural pose and the pose library at `tracked`'s
+  // placement and from the automatic start; the best fitted fully. Returns
+  // it when it scores better than `current`.
+  bool Recover(const FrameObservation& frame,
+               const FramePose& tracked,
+               const BetasVector& betas,
+               std::pair<FramePose, FrameAssessment>* current) const;
   int Threads(int requested) const;
 
   const BodyModel& body_;

@@ -236,7 +236,10 @@ TEST(BodyFitter, KeypointsTightenTheFitOfAPersonFacingAway) {
   EXPECT_LT(errors.max_rotation_error[0], 10 * kDegree);
 }
 
-// A frame that is not a person is reported invalid; its neighbours are not.
+// A frame that is not a person (a segmentation that picked a box: its
+// points and its mask are a 40 cm square) is reported invalid; its
+// neighbours are not. (A flat surface filling the person's whole mask is not
+// caught: a body behind a board explains it, as it would a long coat.)
 TEST(BodyFitter, MarksAFrameThatCannotBeFittedInvalid) {
   const SyntheticSequenceOptions sequence = SmallSequence("naked", "clean");
   const std::string dir = MakeTestDir();
@@ -244,25 +247,42 @@ TEST(BodyFitter, MarksAFrameThatCannotBeFittedInvalid) {
   BodyFitOptions options = FastOptions();
   std::vector<FrameObservation> frames =
       LoadSyntheticFrames(dir, sequence, options.max_points);
-  // Frame 1: a flat wall of points where the person was.
+  const Eigen::Isometry3d cam_from_world = SyntheticCamFromWorld(sequence);
   Eigen::Vector3d center = Eigen::Vector3d::Zero();
   for (const Eigen::Vector3d& p : frames[1].points) center += p;
   center /= frames[1].points.size();
   const Eigen::MatrixXd noise =
-      RandomMatrix(2, static_cast<int>(frames[1].points.size()), 0.4, 3);
+      RandomMatrix(2, static_cast<int>(frames[1].points.size()), 0.2, 3);
+  Image<uint8_t> mask(sequence.camera.width, sequence.camera.height);
   for (size_t i = 0; i < frames[1].points.size(); ++i) {
     frames[1].points[i] = center + Eigen::Vector3d(noise(0, i), noise(1, i), 0);
+    const Eigen::Vector2d pixel =
+        sequence.camera.Project(cam_from_world * frames[1].points[i]);
+    for (int dy = -2; dy <= 2; ++dy) {
+      for (int dx = -2; dx <= 2; ++dx) {
+        const int x = static_cast<int>(std::round(pixel.x())) + dx;
+        const int y = static_cast<int>(std::round(pixel.y())) + dy;
+        if (x >= 0 && y >= 0 && x < mask.width && y < mask.height) {
+          mask.at(x, y) = 255;
+        }
+      }
+    }
   }
-  const BodyFitter fitter(
-      Body(), sequence.camera, SyntheticCamFromWorld(sequence), options);
+  frames[1].mask_distance = std::make_shared<MaskDistanceMap>(mask);
+  const BodyFitter fitter(Body(), sequence.camera, cam_from_world, options);
   const BodyFitResult fit = fitter.Fit(frames, nullptr, Eigen::VectorXd());
   ASSERT_EQ(fit.valid.size(), 3u);
   EXPECT_TRUE(fit.valid[0]);
+  const BodyEvidence& box = fit.evidence[1];
   EXPECT_FALSE(fit.valid[1])
-      << "fit rms " << fit.fit_rms[1] << ", inliers " << fit.inlier_fraction[1];
+      << "fit rms " << fit.fit_rms[1] << ", explained "
+      << box.explained_fraction() << ", in front " << box.in_front_fraction()
+      << ", points near " << fit.near_fraction[1];
   EXPECT_TRUE(fit.valid[2]);
-  EXPECT_LT(fit.inlier_fraction[1], options.min_inlier_fraction);
-  EXPECT_GT(fit.inlier_fraction[0], 0.9);
+  EXPECT_GT(box.in_front_fraction(), options.max_in_front_fraction);
+  EXPECT_GT(fit.evidence[0].explained_fraction(), 0.6);
+  EXPECT_LT(fit.evidence[0].in_front_fraction(), 0.05);
+  EXPECT_GT(fit.near_fraction[0], 0.9);
 }
 
 // Occluded-joint hold (BodyFitOptions::occluded_hold_weight) at the fitter

@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -63,6 +64,8 @@ struct FitErrors {
   // between the fitted and true GLOBAL rotations of the joint's bone.
   std::vector<double> mean_rotation_error;
   std::vector<double> max_rotation_error;
+  // Per joint: mean position error (metres) over the scored frames.
+  std::vector<double> mean_position_error;
 };
 
 inline double RotationAngle(const Eigen::Matrix3d& a,
@@ -71,12 +74,29 @@ inline double RotationAngle(const Eigen::Matrix3d& a,
   return std::abs(difference.angle());
 }
 
-// Errors of `fitted` (with its betas) against `truth` (with truth_betas).
+// What CompareFit scores beyond the default (every joint of every frame, the
+// truth posed with the fitted body model).
+struct CompareScope {
+  // The true body when it is not the fitted model (e.g. other proportions);
+  // vertex errors need both to share the mesh topology (else 0).
+  const BodyModel* truth_body = nullptr;
+  // Per frame, the joints to score (e.g. those in view); null: all.
+  const std::vector<std::array<bool, kNumJoints>>* joints = nullptr;
+  // The frames to score; null: all.
+  const std::vector<bool>* frames = nullptr;
+};
+
+// Errors of `fitted` (posed with `body` and its betas) against `truth` (with
+// truth_betas).
 inline FitErrors CompareFit(const BodyModel& body,
                             const PoseSequence& fitted,
                             const PoseSequence& truth,
-                            const Eigen::VectorXd& truth_betas) {
+                            const Eigen::VectorXd& truth_betas,
+                            const CompareScope& scope = CompareScope()) {
   const BodyFitModel model(body);
+  const BodyFitModel true_model(scope.truth_body != nullptr ? *scope.truth_body
+                                                            : body);
+  const bool same_mesh = true_model.num_vertices() == model.num_vertices();
   BetasVector fit_betas = BetasVector::Zero();
   BetasVector true_betas = BetasVector::Zero();
   for (int b = 0; b < std::min<int>(kFitBetas, fitted.betas.size()); ++b)
@@ -86,8 +106,12 @@ inline FitErrors CompareFit(const BodyModel& body,
   FitErrors errors;
   errors.mean_rotation_error.assign(kNumJoints, 0.0);
   errors.max_rotation_error.assign(kNumJoints, 0.0);
-  const int n = truth.num_frames();
-  for (int f = 0; f < n; ++f) {
+  errors.mean_position_error.assign(kNumJoints, 0.0);
+  std::vector<int> joint_counts(kNumJoints, 0);
+  int num_joints = 0, num_frames = 0;
+  for (int f = 0; f < truth.num_frames(); ++f) {
+    if (scope.frames != nullptr && !(*scope.frames)[f]) continue;
+    ++num_frames;
     BodyState fit_state, true_state;
     ComputeBodyState(model,
                      fitted.poses[f].data(),
@@ -95,31 +119,44 @@ inline FitErrors CompareFit(const BodyModel& body,
                      fit_betas.data(),
                      false,
                      &fit_state);
-    ComputeBodyState(model,
+    ComputeBodyState(true_model,
                      truth.poses[f].data(),
                      truth.translations[f].data(),
                      true_betas.data(),
                      false,
                      &true_state);
     for (int j = 0; j < kNumJoints; ++j) {
-      errors.mpjpe += (fit_state.joint[j] - true_state.joint[j]).norm();
+      if (scope.joints != nullptr && !(*scope.joints)[f][j]) continue;
+      const double position_error =
+          (fit_state.joint[j] - true_state.joint[j]).norm();
+      errors.mpjpe += position_error;
+      errors.mean_position_error[j] += position_error;
+      ++num_joints;
+      ++joint_counts[j];
       const double angle =
           RotationAngle(fit_state.rotation[j], true_state.rotation[j]);
-      errors.mean_rotation_error[j] += angle / n;
+      errors.mean_rotation_error[j] += angle;
       errors.max_rotation_error[j] =
           std::max(errors.max_rotation_error[j], angle);
     }
     errors.translation_error +=
         (fit_state.joint[0] - true_state.joint[0]).norm();
-    const std::vector<Eigen::Vector3d> a = PosedVertices(model, fit_state);
-    const std::vector<Eigen::Vector3d> b = PosedVertices(model, true_state);
-    double sum = 0;
-    for (size_t v = 0; v < a.size(); ++v) sum += (a[v] - b[v]).norm();
-    errors.vertex_error += sum / a.size();
+    if (same_mesh) {
+      const std::vector<Eigen::Vector3d> a = PosedVertices(model, fit_state);
+      const std::vector<Eigen::Vector3d> b =
+          PosedVertices(true_model, true_state);
+      double sum = 0;
+      for (size_t v = 0; v < a.size(); ++v) sum += (a[v] - b[v]).norm();
+      errors.vertex_error += sum / a.size();
+    }
   }
-  errors.mpjpe /= n * kNumJoints;
-  errors.translation_error /= n;
-  errors.vertex_error /= n;
+  for (int j = 0; j < kNumJoints; ++j) {
+    errors.mean_rotation_error[j] /= std::max(1, joint_counts[j]);
+    errors.mean_position_error[j] /= std::max(1, joint_counts[j]);
+  }
+  errors.mpjpe /= std::max(1, num_joints);
+  errors.translation_error /= std::max(1, num_frames);
+  errors.vertex_error /= std::max(1, num_frames);
   return errors;
 }
 

@@ -2,51 +2,257 @@
 
 #include <glog/logging.h>
 
+#include <filesystem>
+
 #include "pina_ceres/data/rgbd_frame.h"
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/io/npz.h"
 #include "pina_ceres/util/error.h"
+#include "pina_ceres/util/file.h"
 #include "pina_ceres/util/parallel.h"
 
 namespace pina {
+
+namespace {
+
+// "1 empty mask" / "2 empty masks".
+std::string Count(int count, const std::string& one, const std::string& many) {
+  return StrCat(count, " ", count == 1 ? one : many);
+}
+
+// The non-empty parts, comma-separated.
+std::string JoinParts(const std::vector<std::string>& parts) {
+  std::string result;
+  for (const std::string& part : parts) {
+    if (part.empty()) continue;
+    result += (result.empty() ? "" : ", ") + part;
+  }
+  return result;
+}
+
+// One frame's loading outcome, logged in frame order once all have loaded.
+struct FrameLoadOutcome {
+  EmptyFrameCause empty_cause = EmptyFrameCause::kNone;
+  enum class Keypoints {
+    kNotAsked,
+    kRead,
+    kMissing,
+    kUnreadable
+  } keypoints = Keypoints::kNotAsked;
+  std::string keypoints_error;
+};
+
+}  // namespace
+
+std::string FrameLoadSummary::ToString() const {
+  std::string text = StrCat(Count(num_frames, "frame", "frames"), ": ");
+  if (num_skipped() == 0) {
+    text += "all usable";
+  } else {
+    text += StrCat(
+        num_usable(),
+        " usable, ",
+        num_skipped(),
+        " skipped (",
+        JoinParts({num_empty_mask > 0
+                       ? Count(num_empty_mask, "empty mask", "empty masks")
+                       : "",
+                   num_no_valid_depth > 0
+                       ? StrCat(num_no_valid_depth, " without valid depth")
+                       : ""}),
+        ")");
+  }
+  const int without_keypoints =
+      num_keypoints_missing + num_keypoints_unreadable;
+  if (without_keypoints > 0) {
+    text +=
+        StrCat("; ",
+               without_keypoints,
+               " fitted without keypoints (",
+               JoinParts({num_keypoints_missing > 0
+                              ? StrCat(Count(num_keypoints_missing,
+                                             "keypoints file",
+                                             "keypoints files"),
+                                       " missing")
+                              : "",
+                          num_keypoints_unreadable > 0
+                              ? StrCat(num_keypoints_unreadable, " unreadable")
+                              : ""}),
+               ")");
+  }
+  return text;
+}
 
 std::vector<FrameObservation> LoadFrameObservations(
     const Sequence& sequence,
     const Eigen::Isometry3d& cam_from_world,
     int max_points,
-    const std::string& keypoints_dir) {
+    const std::string& keypoints_dir,
+    FrameLoadSummary* summary) {
+  if (!keypoints_dir.empty()) {
+    RequireDirectory(keypoints_dir, "keypoints folder");
+  }
   const int num_frames = static_cast<int>(sequence.frames.size());
   std::vector<FrameObservation> frames(num_frames);
+  std::vector<FrameLoadOutcome> outcomes(num_frames);
   ParallelFor(0, num_frames, [&](int64_t f) {
     const SequenceFrame& frame = sequence.frames[f];
+    FrameLoadOutcome& outcome = outcomes[f];
     Image<uint8_t> mask;
     const BackProjectedDepth depth = LoadRgbdPoints(frame.depth_path,
                                                     frame.mask_path,
                                                     sequence.camera,
                                                     sequence.options.depth,
-                                                    &mask);
+                                                    &mask,
+                                                    EmptyFramePolicy::kKeep);
+    if (depth.points.empty()) {
+      outcome.empty_cause = depth.empty_cause;
+      frames[f] =
+          UnusableFrameObservation(frame.depth_path, depth.empty_reason);
+      return;
+    }
+    const Image<uint8_t>* frame_mask =
+        frame.mask_path.empty() ? nullptr : &mask;
     frames[f] = MakeFrameObservation(frame.depth_path,
                                      depth.points,
                                      depth.pixels,
-                                     frame.mask_path.empty() ? nullptr : &mask,
+                                     frame_mask,
                                      sequence.camera,
                                      cam_from_world,
                                      max_points,
                                      1 + frame.index);
-    if (!keypoints_dir.empty()) {
-      frames[f].keypoints = ReadOpenPoseKeypoints(
-          OpenPoseKeypointsPath(keypoints_dir, frame.depth_path));
+    if (keypoints_dir.empty()) return;
+    const std::string path =
+        OpenPoseKeypointsPath(keypoints_dir, frame.depth_path);
+    if (!std::filesystem::is_regular_file(path)) {
+      outcome.keypoints = FrameLoadOutcome::Keypoints::kMissing;
+      return;
+    }
+    try {
+      frames[f].keypoints = ReadOpenPoseKeypoints(path, frame_mask);
       frames[f].has_keypoints = true;
+      outcome.keypoints = FrameLoadOutcome::Keypoints::kRead;
+    } catch (const InputError& error) {
+      outcome.keypoints = FrameLoadOutcome::Keypoints::kUnreadable;
+      outcome.keypoints_error = error.what();
     }
   });
+
+  FrameLoadSummary counts;
+  counts.num_frames = num_frames;
+  for (const FrameLoadOutcome& outcome : outcomes) {
+    counts.num_empty_mask += outcome.empty_cause == EmptyFrameCause::kEmptyMask;
+    counts.num_no_valid_depth +=
+        outcome.empty_cause == EmptyFrameCause::kNoValidDepth;
+    counts.num_keypoints_missing +=
+        outcome.keypoints == FrameLoadOutcome::Keypoints::kMissing;
+    counts.num_keypoints_unreadable +=
+        outcome.keypoints == FrameLoadOutcome::Keypoints::kUnreadable;
+  }
+  PINA_INPUT_CHECK(counts.num_usable() > 0,
+                   "no frame of ",
+                   sequence.options.depth_dir,
+                   " has person points: ",
+                   counts.ToString(),
+                   "; first: ",
+                   frames.front().skip_reason);
+  for (int f = 0; f < num_frames; ++f) {
+    const int index = sequence.frames[f].index;
+    if (!frames[f].usable()) {
+      LOG(WARNING) << frames[f].skip_reason << ": frame " << index
+                   << " skipped (no pose fitted, marked invalid)";
+    } else if (outcomes[f].keypoints == FrameLoadOutcome::Keypoints::kMissing) {
+      LOG(WARNING) << OpenPoseKeypointsPath(keypoints_dir,
+                                            sequence.frames[f].depth_path)
+                   << ": no such keypoints file; frame " << index
+                   << " is fitted without keypoints";
+    } else if (outcomes[f].keypoints ==
+               FrameLoadOutcome::Keypoints::kUnreadable) {
+      LOG(WARNING) << outcomes[f].keypoints_error << "; frame " << index
+                   << " is fitted without keypoints";
+    }
+  }
+  if (counts.num_skipped() > 0 || counts.num_keypoints_missing > 0 ||
+      counts.num_keypoints_unreadable > 0) {
+    LOG(WARNING) << "loaded " << counts.ToString();
+  }
+  if (summary != nullptr) *summary = counts;
   return frames;
 }
 
-void WritePosesWithValidity(const std::string& path,
-                            const PoseSequence& sequence,
-                            const std::vector<bool>& valid,
-                            const std::string& error_name,
-                            const std::vector<double>& errors) {
+std::string FitFrameSelection::ToString() const {
+  const int num_frames = static_cast<int>(fitted.size());
+  std::string text = StrCat(
+      frames.size(), " of ", Count(num_frames, "frame", "frames"), " fitted");
+  if (num_without_points + num_invalid_pose > 0) {
+    text += StrCat(
+        "; left out: ",
+        JoinParts(
+            {num_without_points > 0
+                 ? StrCat(num_without_points, " without person points")
+                 : "",
+             num_invalid_pose > 0
+                 ? StrCat(num_invalid_pose, " with an invalid initial pose")
+                 : ""}));
+  }
+  return text;
+}
+
+void RequirePersonPoints(const Sequence& sequence,
+                         const std::vector<PreparedFrame>& prepared) {
+  for (const PreparedFrame& frame : prepared) {
+    if (frame.usable()) return;
+  }
+  PINA_INPUT_CHECK(
+      false,
+      "no frame of ",
+      sequence.options.depth_dir,
+      " has person points: all ",
+      Count(static_cast<int>(prepared.size()), "frame", "frames"),
+      " skipped; first: ",
+      prepared.empty() ? "none selected" : prepared[0].skip_reason);
+}
+
+FitFrameSelection SelectFramesToFit(
+    const Sequence& sequence,
+    const std::vector<bool>& valid_pose,
+    const std::vector<PreparedFrame>& prepared) {
+  const int num_frames = static_cast<int>(sequence.frames.size());
+  CHECK_EQ(static_cast<int>(valid_pose.size()), num_frames);
+  CHECK_EQ(static_cast<int>(prepared.size()), num_frames);
+  FitFrameSelection selection;
+  selection.fitted.assign(num_frames, false);
+  for (int f = 0; f < num_frames; ++f) {
+    const SequenceFrame& frame = sequence.frames[f];
+    if (!prepared[f].usable()) {
+      ++selection.num_without_points;
+      LOG(WARNING) << prepared[f].skip_reason << ": frame " << frame.index
+                   << " left out";
+    } else if (!valid_pose[f]) {
+      ++selection.num_invalid_pose;
+      LOG(WARNING) << "frame " << frame.index << " (" << frame.depth_path
+                   << ") is marked invalid in the initial poses: left out";
+    } else {
+      selection.fitted[f] = true;
+      selection.frames.push_back(f);
+    }
+  }
+  PINA_INPUT_CHECK(!selection.frames.empty(),
+                   "no frame of ",
+                   sequence.options.depth_dir,
+                   selection.num_invalid_pose > 0
+                       ? " has both person points and a valid initial pose: "
+                       : " has person points: ",
+                   selection.ToString());
+  return selection;
+}
+
+namespace {
+
+NpzArchive PosesWithValidity(const PoseSequence& sequence,
+                             const std::vector<bool>& valid,
+                             const std::string& error_name,
+                             const std::vector<double>& errors) {
   const int num_frames = sequence.num_frames();
   CHECK_EQ(static_cast<int>(sequence.translations.size()), num_frames);
   CHECK_EQ(static_cast<int>(valid.size()), num_frames);
@@ -75,12 +281,99 @@ void WritePosesWithValidity(const std::string& path,
   betas.shape = {sequence.betas.size()};
   betas.values.assign(sequence.betas.data(),
                       sequence.betas.data() + sequence.betas.size());
-  WriteNpz(path, arrays);
+  return arrays;
+}
+
+}  // namespace
+
+void WritePosesWithValidity(const std::string& path,
+                            const PoseSequence& sequence,
+                            const std::vector<bool>& valid,
+                            const std::string& error_name,
+                            const std::vector<double>& errors) {
+  WriteNpz(path, PosesWithValidity(sequence, valid, error_name, errors));
 }
 
 void WriteInitPoses(const std::string& path, const BodyFitResult& result) {
-  WritePosesWithValidity(
-      path, result.poses, result.valid, "fit_rms", result.fit_rms);
+  NpzArchive arrays =
+      PosesWithValidity(result.poses, result.valid, "fit_rms", result.fit_rms);
+  const int num_frames = result.poses.num_frames();
+  CHECK_EQ(static_cast<int>(result.observed.size()), num_frames);
+  NpyArray& observed = arrays["observed"];
+  observed.shape = {num_frames, kNumJoints};
+  observed.dtype = "|u1";
+  for (int f = 0; f < num_frames; ++f) {
+    for (int j = 0; j < kNumJoints; ++j) {
+      observed.values.push_back(result.observed[f][j] ? 1 : 0);
+    }
+  }
+  WriteNpz(path, arrays);
+}
+
+std::string DescribeUnobservedJoints(
+    const std::vector<std::array<bool, kNumJoints>>& observed,
+    const std::vector<bool>& valid) {
+  CHECK_EQ(observed.size(), valid.size());
+  std::array<int, kNumJoints> seen{};
+  int num_valid = 0;
+  for (size_t f = 0; f < observed.size(); ++f) {
+    if (!valid[f]) continue;
+    ++num_valid;
+    for (int j = 0; j < kNumJoints; ++j) seen[j] += observed[f][j];
+  }
+  if (num_valid == 0) return "";
+  std::string never, rarely;
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (seen[j] == 0) {
+      never += std::string(never.empty() ? "" : ", ") + kJointNames[j];
+    } else if (2 * seen[j] < num_valid) {
+      rarely += std::string(rarely.empty() ? "" : ", ") + kJointNames[j] +
+                " (" + std::to_string(seen[j]) + ")";
+    }
+  }
+  std::string text;
+  if (!never.empty()) {
+    text = "never seen in the " + std::to_string(num_valid) +
+           " valid frames (kept at the prior pose): " + never;
+  }
+  if (!rarely.empty()) {
+    text += std::string(text.empty() ? "" : "; ") +
+            "seen in fewer than half of them (frames): " + rarely;
+  }
+  return text;
+}
+
+std::vector<std::array<bool, kNumJoints>> ReadInitPosesObserved(
+    const Sequence& sequence) {
+  std::vector<std::array<bool, kNumJoints>> result;
+  const std::string& path = sequence.options.init_poses_path;
+  if (path.empty()) return result;
+  const NpzArchive arrays = ReadNpz(path);
+  const auto observed = arrays.find("observed");
+  if (observed == arrays.end()) return result;
+  const int num_frames = static_cast<int>(sequence.frames.size());
+  const int rows =
+      static_cast<int>(observed->second.values.size()) / kNumJoints;
+  PINA_INPUT_CHECK(
+      static_cast<int>(observed->second.values.size()) == rows * kNumJoints &&
+          (rows == num_frames || rows == sequence.num_depth_images),
+      path,
+      ": 'observed' has ",
+      observed->second.values.size(),
+      " values, expected (",
+      num_frames,
+      " or ",
+      sequence.num_depth_images,
+      ") x ",
+      kNumJoints);
+  result.resize(num_frames);
+  for (int f = 0; f < num_frames; ++f) {
+    const int row = rows == num_frames ? f : sequence.frames[f].index;
+    for (int j = 0; j < kNumJoints; ++j) {
+      result[f][j] = observed->second.values[row * kNumJoints + j] != 0;
+    }
+  }
+  return result;
 }
 
 std::vector<bool> ReadInitPosesValidity(const Sequence& sequence) {
