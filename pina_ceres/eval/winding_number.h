@@ -17,18 +17,10 @@
 #include <cstdint>
 #include <vector>
 
+#include "pina_ceres/geometry/triangle.h"  // TriangleSolidAngle.
 #include "pina_ceres/geometry/triangle_mesh.h"
 
 namespace pina {
-
-// Signed solid angle of the triangle (a, b, c) seen from `query` (Van Oosterom
-// and Strackee 1983), in [-2 pi, 2 pi]; positive when the query lies behind
-// the triangle (on the side its counter-clockwise normal points away from), so
-// the angles of a closed mesh sum to 4 pi inside.
-double TriangleSolidAngle(const Eigen::Vector3d& query,
-                          const Eigen::Vector3d& a,
-                          const Eigen::Vector3d& b,
-                          const Eigen::Vector3d& c);
 
 // Winding numbers against a fixed mesh. Construction builds a binary bounding
 // volume hierarchy over the triangles (median splits on the longest centroid
@@ -39,15 +31,16 @@ double TriangleSolidAngle(const Eigen::Vector3d& query,
 // and contributes its order-1 (dipole) far field
 //   N . (p - q) / (4 pi |p - q|^3);
 // a leaf that is too close contributes the exact solid angles of its
-// triangles. The dipole term's relative error on a patch of curvature radius R
-// is about (r / R)^2 / 4, so with beta = 2 (Barill et al.'s default) w is off
-// by up to a few 1e-2 deep inside a sphere (tested: < 0.1 on a lumpy sphere,
-// with no point on the wrong side of 0.5). That never decides inside/outside:
-// near the surface, where w crosses 0.5, the leaves are summed exactly. (A
-// second-order term alone does not help: on curved patches it is of the same
-// order as the neglected third-order one, so tests showed it worse.)
-// O(F log F) construction, about O(log F) per query away from the surface.
-// Immutable after construction, so the queries are thread safe.
+// triangles (TriangleSolidAngle, geometry/triangle.h). The dipole term's
+// relative error on a patch of curvature radius R is about (r / R)^2 / 4, so
+// with beta = 2 (Barill et al.'s default) w is off by up to a few 1e-2 deep
+// inside a sphere (tested: < 0.1 on a lumpy sphere, with no point on the wrong
+// side of 0.5). That never decides inside/outside: near the surface, where w
+// crosses 0.5, the leaves are summed exactly. (A second-order term alone does
+// not help: on curved patches it is of the same order as the neglected
+// third-order one, so tests showed it worse.) O(F log F) construction, about
+// O(log F) per query away from the surface. Immutable after construction, so
+// the queries are thread safe.
 class FastWindingNumber {
  public:
   explicit FastWindingNumber(const TriangleMesh& mesh, double beta = 2.0);

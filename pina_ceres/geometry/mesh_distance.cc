@@ -10,6 +10,7 @@
 #include <cmath>
 #include <utility>
 
+#include "pina_ceres/geometry/triangle.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/parallel.h"
 
@@ -1062,18 +1063,10 @@ void MeshDistanceField::SignedDistances(
 }
 
 double MeshDistanceField::WindingNumber(const Eigen::Vector3d& query) const {
-  // Solid angle of each triangle seen from the query (Van Oosterom and Strackee
-  // 1983).
   double solid_angle = 0;
   for (const Eigen::Vector3i& face : faces_) {
-    const Eigen::Vector3d a = vertices_[face[0]] - query;
-    const Eigen::Vector3d b = vertices_[face[1]] - query;
-    const Eigen::Vector3d c = vertices_[face[2]] - query;
-    const double la = a.norm(), lb = b.norm(), lc = c.norm();
-    const double numerator = a.dot(b.cross(c));
-    const double denominator =
-        la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
-    solid_angle += 2.0 * std::atan2(numerator, denominator);
+    solid_angle += TriangleSolidAngle(
+        query, vertices_[face[0]], vertices_[face[1]], vertices_[face[2]]);
   }
   return solid_angle / (4.0 * kPi);
 }
