@@ -13,6 +13,7 @@
 #include "pina_ceres/geometry/surface_sampling.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/parallel.h"
+#include "pina_ceres/util/random.h"
 
 namespace pina {
 namespace {
@@ -36,12 +37,6 @@ uint64_t StreamSeed(uint64_t seed, Stream stream) {
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
   return z ^ (z >> 31);
-}
-
-// [0, 1) from the top 53 bits (std::uniform_real_distribution is
-// implementation defined).
-double Uniform01(std::mt19937_64* rng) {
-  return static_cast<double>((*rng)() >> 11) * 0x1.0p-53;
 }
 
 // Box-Muller on Uniform01 (std::normal_distribution is implementation

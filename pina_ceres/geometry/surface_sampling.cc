@@ -1,28 +1,23 @@
 // Area-weighted surface sampling.
 #include "pina_ceres/geometry/surface_sampling.h"
 
+#include <glog/logging.h>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
 
-#include <glog/logging.h>
-
 #include "pina_ceres/util/error.h"
+#include "pina_ceres/util/random.h"
 
 namespace pina {
-namespace {
-
-// Uniform in [0, 1) from the top 53 bits.
-double Uniform(std::mt19937_64* rng) {
-  return static_cast<double>((*rng)() >> 11) * (1.0 / 9007199254740992.0);
-}
-
-}  // namespace
-
-SurfaceSamples SampleSurface(const TriangleMesh& mesh, int num_samples, uint64_t seed) {
+SurfaceSamples SampleSurface(const TriangleMesh& mesh,
+                             int num_samples,
+                             uint64_t seed) {
   CHECK_GE(num_samples, 0);
   const int num_faces = mesh.num_faces();
-  // Cumulative areas; a face is chosen by binary search of a uniform value in [0, total).
+  // Cumulative areas; a face is chosen by binary search of a uniform value in
+  // [0, total).
   std::vector<double> cumulative(num_faces);
   double total = 0;
   for (int f = 0; f < num_faces; ++f) {
@@ -42,14 +37,15 @@ SurfaceSamples SampleSurface(const TriangleMesh& mesh, int num_samples, uint64_t
   samples.barycentrics.resize(num_samples);
   std::mt19937_64 rng(seed);
   for (int i = 0; i < num_samples; ++i) {
-    const double target = Uniform(&rng) * total;
-    int f = static_cast<int>(std::upper_bound(cumulative.begin(), cumulative.end(), target) -
-                             cumulative.begin());
+    const double target = Uniform01(&rng) * total;
+    int f = static_cast<int>(
+        std::upper_bound(cumulative.begin(), cumulative.end(), target) -
+        cumulative.begin());
     f = std::min(f, num_faces - 1);  // Guards target == total after rounding.
-    // Uniform point in a triangle: sqrt warps the first variable so that the density is
-    // constant over the area.
-    const double r1 = std::sqrt(Uniform(&rng));
-    const double r2 = Uniform(&rng);
+    // Uniform point in a triangle: sqrt warps the first variable so that the
+    // density is constant over the area.
+    const double r1 = std::sqrt(Uniform01(&rng));
+    const double r2 = Uniform01(&rng);
     const Eigen::Vector3d weights(1.0 - r1, r1 * (1.0 - r2), r1 * r2);
     const Eigen::Vector3i& face = mesh.faces[f];
     samples.points[i] = weights[0] * mesh.vertices[face[0]] +
