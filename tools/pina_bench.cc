@@ -66,16 +66,6 @@ std::string CsvPath(const std::string& markdown_path) {
   return path.string();
 }
 
-void WriteText(const std::string& path, const std::string& text) {
-  WriteFileAtomically(path, [&](const std::string& temp_path) {
-    std::FILE* file = std::fopen(temp_path.c_str(), "w");
-    PINA_INPUT_CHECK(file != nullptr, path, ": cannot be written");
-    const bool ok =
-        std::fwrite(text.data(), 1, text.size(), file) == text.size();
-    PINA_INPUT_CHECK(std::fclose(file) == 0 && ok, path, ": cannot be written");
-  });
-}
-
 int Run() {
   PINA_INPUT_CHECK(!FLAGS_scenarios_dir.empty(), "--scenarios_dir is required");
   PINA_INPUT_CHECK(!FLAGS_output.empty(), "--output must not be empty");
@@ -124,8 +114,8 @@ int Run() {
     rows.insert(rows.end(), scenario_rows.begin(), scenario_rows.end());
   }
   const std::string table = BenchmarkTableMarkdown(rows, options);
-  WriteText(FLAGS_output, table);
-  WriteText(CsvPath(FLAGS_output), BenchmarkTableCsv(rows));
+  WriteStringAtomically(FLAGS_output, table);
+  WriteStringAtomically(CsvPath(FLAGS_output), BenchmarkTableCsv(rows));
   std::printf("%s", table.c_str());
   LOG(INFO) << "wrote " << FLAGS_output << " and " << CsvPath(FLAGS_output)
             << " in "

@@ -172,16 +172,7 @@ int Run() {
               mean.iou,
               mean.chamfer_l2_cm,
               mean.normal_consistency);
-  if (!FLAGS_csv.empty()) {
-    WriteFileAtomically(FLAGS_csv, [&](const std::string& temp_path) {
-      std::FILE* file = std::fopen(temp_path.c_str(), "w");
-      PINA_INPUT_CHECK(file != nullptr, FLAGS_csv, ": cannot be written");
-      const bool ok =
-          std::fwrite(csv.data(), 1, csv.size(), file) == csv.size();
-      PINA_INPUT_CHECK(
-          std::fclose(file) == 0 && ok, FLAGS_csv, ": cannot be written");
-    });
-  }
+  if (!FLAGS_csv.empty()) WriteStringAtomically(FLAGS_csv, csv);
   return 0;
 }
 

@@ -12,7 +12,6 @@
 #include <malloc.h>
 
 #include <cstdio>
-#include <fstream>
 #include <sstream>
 
 #include "pina_ceres/body/body_model.h"
@@ -250,17 +249,13 @@ int Run() {
                                  box_min - padding,
                                  box_max + padding,
                                  FLAGS_mesh_resolution));
-  WriteFileAtomically(JoinPath(output_dir, "losses.csv"),
-                      [&](const std::string& temp) {
-                        std::ofstream csv(temp);
-                        csv << "stage,iteration,seconds,loss,gradient_norm\n";
-                        for (const PretrainIteration& row : result.iterations) {
-                          csv << "pretrain_" << row.problem << ','
-                              << row.iteration << ',' << row.seconds << ','
-                              << row.cost << ',' << row.gradient_norm << '\n';
-                        }
-                        PINA_INPUT_CHECK(csv.good(), temp, ": cannot write");
-                      });
+  std::ostringstream csv;
+  csv << "stage,iteration,seconds,loss,gradient_norm\n";
+  for (const PretrainIteration& row : result.iterations) {
+    csv << "pretrain_" << row.problem << ',' << row.iteration << ','
+        << row.seconds << ',' << row.cost << ',' << row.gradient_norm << '\n';
+  }
+  WriteStringAtomically(JoinPath(output_dir, "losses.csv"), csv.str());
   LOG(INFO) << "wrote " << JoinPath(output_dir, "pretrained.avatar")
             << " and canonical.ply";
   return 0;

@@ -13,7 +13,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <sstream>
 
@@ -193,20 +192,6 @@ std::string Extension(const std::string& path) {
   if (dot == std::string::npos || (slash != std::string::npos && dot < slash))
     return "";
   return Lowercase(path.substr(dot));
-}
-
-// Writes `contents` to `path` atomically.
-void WriteStringAtomically(const std::string& path,
-                           const std::string& contents) {
-  WriteFileAtomically(path, [&](const std::string& temp_path) {
-    std::ofstream stream(temp_path, std::ios::binary | std::ios::trunc);
-    PINA_INPUT_CHECK(
-        stream.good(), "cannot open '", temp_path, "' for writing");
-    stream.write(contents.data(),
-                 static_cast<std::streamsize>(contents.size()));
-    stream.close();
-    PINA_INPUT_CHECK(!stream.fail(), "cannot write '", path, "'");
-  });
 }
 
 // ---------------------------------------------------------------------------------------

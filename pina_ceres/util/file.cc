@@ -93,6 +93,18 @@ void WriteFileAtomically(
   }
 }
 
+void WriteStringAtomically(const std::string& path,
+                           const std::string& contents) {
+  WriteFileAtomically(path, [&](const std::string& temp_path) {
+    std::ofstream stream(temp_path, std::ios::binary | std::ios::trunc);
+    PINA_INPUT_CHECK(stream.good(), "cannot open '", path, "' for writing");
+    stream.write(contents.data(),
+                 static_cast<std::streamsize>(contents.size()));
+    stream.close();
+    PINA_INPUT_CHECK(!stream.fail(), "cannot write '", path, "'");
+  });
+}
+
 std::string ReadFileToString(const std::string& path) {
   RequireFile(path, "file");
   std::ifstream stream(path, std::ios::binary);

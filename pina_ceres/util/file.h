@@ -36,6 +36,12 @@ void WriteFileAtomically(
     const std::string& path,
     const std::function<void(const std::string& temp_path)>& write);
 
+// Writes `contents` to `path` byte for byte (binary mode: no newline
+// translation) through WriteFileAtomically: on any error `path` is left as it
+// was and InputError names it.
+void WriteStringAtomically(const std::string& path,
+                           const std::string& contents);
+
 // Reads a whole file into a string; throws InputError when it cannot be read.
 std::string ReadFileToString(const std::string& path);
 
