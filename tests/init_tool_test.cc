@@ -1,9 +1,11 @@
 // pina_init end to end: a small synthetic sequence of the default body (two
-// frames, 160 x 144) fitted from the automatic start, and bad inputs that must
-// fail with one line on stderr and no output.
+// frames, 160 x 144) fitted from the automatic start, posed body meshes
+// fitted with --mesh_dir, and bad inputs that must fail with one line on
+// stderr and no output.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +14,7 @@
 #include "pina_ceres/body/default_body.h"
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/init/init_test_util.h"
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/io/npz.h"
 #include "pina_ceres/synth/synthetic_sequence.h"
@@ -148,6 +151,121 @@ TEST(InitTool, BadCameraPoseFailsWithOneLine) {
               "--cam_from_world=1,0,0,0,0,1,0,0,0,0,1"),
       JoinPath(root, "out"),
       "--cam_from_world: expected 12 values, got 11");
+}
+
+// root/meshes: the default body posed in frames 0, 3 and 6 of a 20-frame walk
+// that turns by 30 degrees, the whole walk turned by a further 120 degrees
+// about the vertical (away from pina_synth's camera, which a whole surface
+// does not need), as 000000.ply, 000003.ply and 000006.ply (metres, y up).
+// Returns the true poses of those frames.
+PoseSequence WriteBodyMeshes(const std::string& root) {
+  const PoseSequence walk = MakeProceduralMotion("walk", 20, 30);
+  const BodyPoser poser(Body(), Eigen::VectorXd());
+  const Eigen::Matrix3d turn =
+      Eigen::AngleAxisd(120 * M_PI / 180, Eigen::Vector3d::UnitY())
+          .toRotationMatrix();
+  // The body turns about its root joint: the translation moves that joint
+  // on the turn about the world's origin.
+  const Eigen::Vector3d root_joint = poser.rest_joints().row(0).transpose();
+  CreateDirectories(JoinPath(root, "meshes"));
+  PoseSequence truth;
+  for (int f = 0; f <= 6; f += 3) {
+    PoseVector pose = walk.poses[f];
+    const Eigen::AngleAxisd orientation(turn *
+                                        AxisAngleToRotation(pose.data()));
+    pose.head<3>() = orientation.angle() * orientation.axis();
+    const Eigen::Vector3d translation =
+        turn * (walk.translations[f] + root_joint) - root_joint;
+    WriteMesh(JoinPath(root, JoinPath("meshes", FrameFileName(f, ".ply"))),
+              poser.PosedMesh(pose, translation));
+    truth.poses.push_back(pose);
+    truth.translations.push_back(translation);
+  }
+  return truth;
+}
+
+// Exact body meshes are a naked subject: --clothing_aware=false, as the
+// README advises (with it, the fit of these meshes is biased thinner, MPJPE
+// 10-15 mm). Measured: MPJPE 5.3 mm, vertex error 6.2 mm (per frame 4.9-6.0
+// mm; the temporal smoothness across these 3-frame gaps costs ~2 mm of it),
+// so the 10 mm bounds leave about a factor of two. A fourth mesh without
+// faces is skipped and marked invalid.
+TEST(InitTool, FitsMeshesOfKnownPoses) {
+  const std::string root = MakeTestDir();
+  const PoseSequence truth = WriteBodyMeshes(root);
+  TriangleMesh no_faces = MakeIcosphere(Eigen::Vector3d::Zero(), 1.0, 1);
+  no_faces.faces.clear();
+  WriteMesh(JoinPath(root, "meshes/000009.ply"), no_faces);
+  const ToolRun result = RunInit(root,
+                                 "--mesh_dir=meshes --output_dir=out "
+                                 "--max_points=400 --clothing_aware=false");
+  ASSERT_EQ(result.exit_status, 0) << result.err;
+  const std::string out = JoinPath(root, "out");
+  const std::string poses_path = JoinPath(out, "init_poses.npz");
+  const PoseSequence fitted = ReadPoseSequence(poses_path);
+  ASSERT_EQ(fitted.num_frames(), 4);
+  const NpzArchive arrays = ReadNpz(poses_path);
+  // Element by element: Debian's GCC 12.2 with -march=native (AVX-512)
+  // compiles the literal std::vector<double>({1.0, 1.0, 1.0, 0.0}) to four
+  // ones (SLP vectorizer).
+  const std::vector<double>& valid = arrays.at("valid").values;
+  ASSERT_EQ(valid.size(), 4u);
+  for (int f = 0; f < 3; ++f) {
+    EXPECT_EQ(valid[f], 1.0) << "frame " << f;
+    EXPECT_LT(arrays.at("fit_rms").values[f], 0.004) << "frame " << f;
+  }
+  EXPECT_EQ(valid[3], 0.0);
+  // Output meshes are named by the input files' numbers.
+  for (const char* name :
+       {"000000.ply", "000003.ply", "000006.ply", "000009.ply"}) {
+    EXPECT_EQ(ReadMesh(JoinPath(out, JoinPath("meshes", name))).num_vertices(),
+              Body().num_vertices())
+        << name;
+  }
+  EXPECT_FALSE(fs::exists(JoinPath(out, "meshes/000001.ply")));
+  // The first three frames (CompareFit scores truth's frames).
+  const init_testing::FitErrors errors =
+      init_testing::CompareFit(Body(), fitted, truth, Eigen::VectorXd());
+  std::printf("mesh fit: MPJPE %.1f mm, vertex error %.1f mm, root %.1f mm\n",
+              1e3 * errors.mpjpe,
+              1e3 * errors.vertex_error,
+              1e3 * errors.translation_error);
+  EXPECT_LT(errors.mpjpe, 0.010);
+  EXPECT_LT(errors.vertex_error, 0.010);
+  EXPECT_NE(ReadFileToString(JoinPath(out, "pina_init.log"))
+                .find("4 frames from meshes in meshes (scale 1 m per unit)"),
+            std::string::npos);
+}
+
+TEST(InitTool, BadMeshFoldersFailWithOneLine) {
+  const std::string root = MakeTestDir();
+  const std::string out = JoinPath(root, "out");
+  ExpectOneLineErrorAndNoOutput(
+      RunInit(root, "--mesh_dir=missing --output_dir=out"),
+      out,
+      "mesh folder 'missing' does not exist");
+  CreateDirectories(JoinPath(root, "empty"));
+  std::ofstream(JoinPath(root, "empty/000000.png")) << "x";
+  ExpectOneLineErrorAndNoOutput(
+      RunInit(root, "--mesh_dir=empty --output_dir=out"),
+      out,
+      "mesh folder 'empty' has no .ply or .obj files");
+  WriteBodyMeshes(root);
+  std::ofstream(JoinPath(root, "meshes/000003.ply")) << "ply\nformat ascii\n";
+  ExpectOneLineErrorAndNoOutput(
+      RunInit(root, "--mesh_dir=meshes --output_dir=out"),
+      out,
+      "meshes/000003.ply");
+  WriteBodyMeshes(root);
+  ExpectOneLineErrorAndNoOutput(
+      RunInit(root,
+              "--mesh_dir=meshes --output_dir=out --keypoints_dir=meshes"),
+      out,
+      "--keypoints_dir (pixels of a depth camera) does not apply");
+  ExpectOneLineErrorAndNoOutput(
+      RunInit(root, "--mesh_dir=meshes --output_dir=out --mesh_scale=-1"),
+      out,
+      "the mesh scale must be positive, got -1");
 }
 
 }  // namespace

@@ -1,14 +1,23 @@
 // pina_init: pose initialisation, fits the body model to every depth frame of
-// a sequence (pina_ceres/init/body_fitter.h).
+// a sequence, or to every mesh of a folder (pina_ceres/init/body_fitter.h).
 //
 //   pina_init --flagfile=seq.flags --output_dir=OUT [--keypoints_dir=DIR]
 //             [--body_model=smpl.npz] [--cam_from_world=r11,...,t3]
+//   pina_init --mesh_dir=DIR --output_dir=OUT [--mesh_scale=S]
+//             [--body_model=smpl.npz]
+//
+// With --mesh_dir (scans or ground-truth meshes, .ply/.obj, one per frame,
+// ordered by file name or number; init/mesh_observation.h) the body is fitted
+// to each whole surface with a two-way distance; the meshes are in metres
+// (times --mesh_scale) with y up, so no camera is involved. --first_frame,
+// --last_frame, --frame_stride, --init_poses and --max_points apply to both.
 //
 // writes OUT/init_poses.npz (poses (N, 72), trans (N, 3), betas (B,) as read
 // by ReadPoseSequence, plus valid (N,) uint8 and fit_rms (N,) metres),
 // OUT/meshes/NNNNNN.ply (the posed body of every frame, world coordinates,
-// NNNNNN = the frame index) and OUT/pina_init.log. Every frame is loaded and
-// checked before fitting, so input errors end the tool before any output.
+// NNNNNN = the frame index: a depth image's position, a mesh file's number)
+// and OUT/pina_init.log. Every frame is loaded and checked before fitting, so
+// input errors end the tool before any output.
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
@@ -22,6 +31,7 @@
 #include "pina_ceres/data/sequence_flags.h"
 #include "pina_ceres/init/body_fitter.h"
 #include "pina_ceres/init/keypoints.h"
+#include "pina_ceres/init/mesh_observation.h"
 #include "pina_ceres/init/sequence_init.h"
 #include "pina_ceres/synth/synthetic_sequence.h"
 #include "pina_ceres/util/error.h"
@@ -37,6 +47,13 @@ DEFINE_string(
     "",
     "Optional OpenPose BODY_25 JSON files, <depth stem>_keypoints.json "
     "(pixels of the depth camera).");
+DEFINE_string(mesh_dir,
+              "",
+              "Fit to the meshes of this folder (.ply/.obj, one per frame, "
+              "metres, y up) instead of a depth sequence.");
+DEFINE_double(mesh_scale,
+              1.0,
+              "With --mesh_dir: metres per mesh unit (0.001 for millimetres).");
 DEFINE_int32(max_points,
              pina::BodyFitOptions().max_points,
              "Observed points per frame.");
@@ -64,11 +81,76 @@ DEFINE_bool(use_init_poses,
 namespace pina {
 namespace {
 
-Eigen::Isometry3d CamFromWorld() {
-  Eigen::Isometry3d cam_from_world =
-      SyntheticCamFromWorld(SyntheticSequenceOptions());
-  CamFromWorldFromFlags(&cam_from_world);
-  return cam_from_world;
+// Every frame loaded and checked, from a depth sequence or a mesh folder.
+struct FitInput {
+  std::vector<FrameObservation> frames;
+  std::vector<int> indices;  // Per frame, NNNNNN of its output mesh.
+  CameraIntrinsics camera;
+  Eigen::Isometry3d cam_from_world;
+  PoseSequence initial_poses;  // Empty without --init_poses.
+  std::string description;     // Where the frames come from, for the log.
+};
+
+FitInput LoadDepthInput(const SequenceOptions& options) {
+  PINA_INPUT_CHECK(FLAGS_mesh_scale == 1.0, "--mesh_scale needs --mesh_dir");
+  const Sequence sequence = OpenSequence(options);
+  FitInput input;
+  input.camera = sequence.camera;
+  input.cam_from_world = SyntheticCamFromWorld(SyntheticSequenceOptions());
+  CamFromWorldFromFlags(&input.cam_from_world);
+  const std::string keypoints_dir = ResolveFlagPath("keypoints_dir");
+  if (!keypoints_dir.empty()) {
+    RequireDirectory(keypoints_dir, "keypoints folder");
+  }
+  input.frames = LoadFrameObservations(
+      sequence, input.cam_from_world, FLAGS_max_points, keypoints_dir);
+  for (const SequenceFrame& frame : sequence.frames) {
+    input.indices.push_back(frame.index);
+  }
+  input.initial_poses = sequence.initial_poses;
+  input.description =
+      options.depth_dir + ", " +
+      (keypoints_dir.empty() ? "no keypoints"
+                             : "keypoints from " + keypoints_dir);
+  return input;
+}
+
+FitInput LoadMeshInput(const SequenceOptions& options) {
+  // Depth-only flags would be silently ignored: refuse them.
+  PINA_INPUT_CHECK(options.depth_dir.empty(),
+                   "give either --mesh_dir or a depth sequence (--depth_dir), "
+                   "not both");
+  PINA_INPUT_CHECK(FLAGS_keypoints_dir.empty(),
+                   "--keypoints_dir (pixels of a depth camera) does not apply "
+                   "to --mesh_dir");
+  PINA_INPUT_CHECK(FLAGS_cam_from_world.empty(),
+                   "--cam_from_world does not apply to --mesh_dir (the meshes "
+                   "are in world coordinates, y up)");
+  MeshSequenceOptions mesh_options;
+  mesh_options.mesh_dir = ResolveFlagPath("mesh_dir");
+  mesh_options.scale = FLAGS_mesh_scale;
+  mesh_options.first_frame = options.first_frame;
+  mesh_options.last_frame = options.last_frame;
+  mesh_options.frame_stride = options.frame_stride;
+  mesh_options.init_poses_path = options.init_poses_path;
+  const MeshSequence meshes = OpenMeshSequence(mesh_options);
+  FitInput input;
+  // Whole-surface frames use the camera only for the world's up (its -y):
+  // pina_synth's camera, whose -y is world +y.
+  const SyntheticSequenceOptions synthetic;
+  input.camera = synthetic.camera;
+  input.cam_from_world = SyntheticCamFromWorld(synthetic);
+  input.frames = LoadMeshObservations(meshes, FLAGS_max_points);
+  for (const MeshFrame& frame : meshes.frames) {
+    input.indices.push_back(frame.index);
+  }
+  input.initial_poses = meshes.initial_poses;
+  input.description = StrCat("meshes in ",
+                             mesh_options.mesh_dir,
+                             " (scale ",
+                             mesh_options.scale,
+                             " m per unit)");
+  return input;
 }
 
 int Run() {
@@ -76,27 +158,20 @@ int Run() {
   PINA_INPUT_CHECK(!options.output_dir.empty(),
                    "no output folder given (--output_dir)");
   PINA_INPUT_CHECK(FLAGS_max_points > 0, "--max_points must be positive");
-  const Sequence sequence = OpenSequence(options);
-  const Eigen::Isometry3d cam_from_world = CamFromWorld();
-  const std::string keypoints_dir = ResolveFlagPath("keypoints_dir");
-  if (!keypoints_dir.empty()) {
-    RequireDirectory(keypoints_dir, "keypoints folder");
-  }
-  const BodyModel body = LoadBodyModelOrDefault(options.body_model_path);
 
   // Load and check every frame first: errors end the tool before any output.
-  const int num_frames = static_cast<int>(sequence.frames.size());
-  const std::vector<FrameObservation> frames = LoadFrameObservations(
-      sequence, cam_from_world, FLAGS_max_points, keypoints_dir);
+  const FitInput input =
+      FLAGS_mesh_dir.empty() ? LoadDepthInput(options) : LoadMeshInput(options);
+  const std::vector<FrameObservation>& frames = input.frames;
+  const int num_frames = static_cast<int>(frames.size());
+  const BodyModel body = LoadBodyModelOrDefault(options.body_model_path);
 
   CreateDirectories(options.output_dir);
   LogToFile(JoinPath(options.output_dir, "pina_init.log"));
   LOG(INFO) << "pina_init: " << num_frames << " frames from "
-            << options.depth_dir << ", body " << body.source << " ("
-            << body.num_vertices() << " vertices), "
-            << (keypoints_dir.empty() ? "no keypoints"
-                                      : "keypoints from " + keypoints_dir)
-            << ", " << NumThreads() << " threads";
+            << input.description << ", body " << body.source << " ("
+            << body.num_vertices() << " vertices), " << NumThreads()
+            << " threads";
 
   BodyFitOptions fit_options;
   fit_options.max_points = FLAGS_max_points;
@@ -107,15 +182,16 @@ int Run() {
   PINA_INPUT_CHECK(FLAGS_shape_prior_weight >= 0,
                    "--shape_prior_weight must not be negative");
   fit_options.shape_prior_weight = FLAGS_shape_prior_weight;
-  const BodyFitter fitter(body, sequence.camera, cam_from_world, fit_options);
+  const BodyFitter fitter(
+      body, input.camera, input.cam_from_world, fit_options);
   FramePose first;
   Eigen::VectorXd initial_betas;
   const bool user_start =
-      FLAGS_use_init_poses && sequence.initial_poses.num_frames() > 0;
+      FLAGS_use_init_poses && input.initial_poses.num_frames() > 0;
   if (user_start) {
-    first.pose = sequence.initial_poses.poses[0];
-    first.translation = sequence.initial_poses.translations[0];
-    initial_betas = sequence.initial_poses.betas;
+    first.pose = input.initial_poses.poses[0];
+    first.translation = input.initial_poses.translations[0];
+    initial_betas = input.initial_poses.betas;
     LOG(INFO) << "frame 0 starts from " << options.init_poses_path;
   }
   const BodyFitResult result =
@@ -128,7 +204,7 @@ int Run() {
   const BodyPoser poser(body, result.poses.betas);
   for (int f = 0; f < num_frames; ++f) {
     WriteMesh(
-        JoinPath(mesh_dir, FrameFileName(sequence.frames[f].index, ".ply")),
+        JoinPath(mesh_dir, FrameFileName(input.indices[f], ".ply")),
         poser.PosedMesh(result.poses.poses[f], result.poses.translations[f]));
   }
   const std::string poses_path = JoinPath(options.output_dir, "init_poses.npz");
@@ -149,8 +225,8 @@ int Run() {
   for (int f = 0; f < num_frames; ++f) {
     if (!result.valid[f]) {
       std::printf("invalid frame %d (%s): fit rms %.1f mm\n",
-                  sequence.frames[f].index,
-                  sequence.frames[f].depth_path.c_str(),
+                  input.indices[f],
+                  frames[f].name.c_str(),
                   1e3 * result.fit_rms[f]);
     }
   }
@@ -165,7 +241,9 @@ int main(int argc, char** argv) {
       argc,
       argv,
       "pina_init --flagfile=seq.flags --output_dir=OUT [--keypoints_dir=DIR]\n"
-      "Fits the body model to every depth frame; writes OUT/init_poses.npz "
-      "and the posed bodies OUT/meshes/NNNNNN.ply.",
+      "pina_init --mesh_dir=DIR --output_dir=OUT [--mesh_scale=S]\n"
+      "Fits the body model to every depth frame (or every mesh of DIR: "
+      ".ply/.obj, metres, y up); writes OUT/init_poses.npz and the posed "
+      "bodies OUT/meshes/NNNNNN.ply.",
       pina::Run);
 }
