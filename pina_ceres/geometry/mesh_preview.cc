@@ -11,6 +11,7 @@
 
 #include "pina_ceres/geometry/camera.h"
 #include "pina_ceres/geometry/depth_renderer.h"
+#include "pina_ceres/geometry/triangle.h"
 
 namespace pina {
 namespace {
@@ -93,23 +94,6 @@ std::vector<Eigen::Vector3d> VertexNormals(const TriangleMesh& mesh) {
   return normals;
 }
 
-// Barycentric coordinates of p projected onto triangle (a, b, c), clamped into
-// it.
-Eigen::Vector3d Barycentric(const Eigen::Vector3d& p,
-                            const Eigen::Vector3d& a,
-                            const Eigen::Vector3d& b,
-                            const Eigen::Vector3d& c) {
-  const Eigen::Vector3d e0 = b - a, e1 = c - a, d = p - a;
-  const double d00 = e0.dot(e0), d01 = e0.dot(e1), d11 = e1.dot(e1);
-  const double d20 = d.dot(e0), d21 = d.dot(e1);
-  const double denominator = d00 * d11 - d01 * d01;
-  if (denominator <= 0.0) return Eigen::Vector3d::Constant(1.0 / 3.0);
-  const double v = std::max(0.0, (d11 * d20 - d01 * d21) / denominator);
-  const double w = std::max(0.0, (d00 * d21 - d01 * d20) / denominator);
-  const double u = std::max(0.0, 1.0 - v - w);
-  return Eigen::Vector3d(u, v, w) / (u + v + w);
-}
-
 void FillBlankPanel(int left,
                     int panel_width,
                     int panel_height,
@@ -190,10 +174,11 @@ void RenderPanel(const TriangleMesh& mesh,
     const Eigen::Vector3i& corners = mesh.faces[face];
     const Eigen::Vector3d point =
         world_from_cam * camera.BackProject(x, y, render.depth_at(x, y));
-    const Eigen::Vector3d weights = Barycentric(point,
-                                                mesh.vertices[corners[0]],
-                                                mesh.vertices[corners[1]],
-                                                mesh.vertices[corners[2]]);
+    const Eigen::Vector3d weights =
+        BarycentricCoordinates(point,
+                               mesh.vertices[corners[0]],
+                               mesh.vertices[corners[1]],
+                               mesh.vertices[corners[2]]);
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();
     for (int c = 0; c < 3; ++c) normal += weights[c] * normals[corners[c]];
     normal.normalize();

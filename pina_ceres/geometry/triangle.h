@@ -1,6 +1,7 @@
 // The geometry of one triangle, shared by the mesh queries built on it: the
 // signed solid angle it subtends (the winding numbers of mesh_distance.h and
-// eval/winding_number.h sum it).
+// eval/winding_number.h sum it) and barycentric coordinates (interpolating
+// vertex data at a closest or rendered surface point).
 #ifndef PINA_CERES_GEOMETRY_TRIANGLE_H_
 #define PINA_CERES_GEOMETRY_TRIANGLE_H_
 
@@ -16,6 +17,17 @@ double TriangleSolidAngle(const Eigen::Vector3d& query,
                           const Eigen::Vector3d& a,
                           const Eigen::Vector3d& b,
                           const Eigen::Vector3d& c);
+
+// Barycentric coordinates (weights of a, b, c; they sum to 1) of the
+// projection of `p` onto the plane of the triangle (a, b, c), clamped to the
+// triangle: outside it the negative weights become 0 and the others are
+// rescaled to sum 1. Exact for the points callers pass (a closest point on the
+// triangle, a rendered point of it), where no weight is negative. A degenerate
+// triangle (zero area, or angles below ~1e-7 rad) gives (1/3, 1/3, 1/3).
+Eigen::Vector3d BarycentricCoordinates(const Eigen::Vector3d& p,
+                                       const Eigen::Vector3d& a,
+                                       const Eigen::Vector3d& b,
+                                       const Eigen::Vector3d& c);
 
 }  // namespace pina
 

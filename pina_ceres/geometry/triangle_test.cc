@@ -1,8 +1,12 @@
 // One triangle's geometry against closed forms: the solid angle of an octant
-// and its sign.
+// and its sign; barycentric coordinates that rebuild the point, project points
+// off the plane, clamp points outside, and survive tiny and degenerate
+// triangles.
 #include "pina_ceres/geometry/triangle.h"
 
 #include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 
 namespace pina {
 namespace {
@@ -23,6 +27,67 @@ TEST(TriangleSolidAngle, OctantOfTheUnitSphereIsAnEighth) {
                                            Eigen::Vector3d::UnitY(),
                                            Eigen::Vector3d::UnitZ());
   EXPECT_LT(behind, 0);
+}
+
+// A scalene triangle, not in a coordinate plane.
+struct Triangle {
+  Eigen::Vector3d a{0.1, -0.2, 0.3}, b{1.2, 0.1, -0.1}, c{0.4, 0.9, 0.5};
+  Eigen::Vector3d Point(const Eigen::Vector3d& weights) const {
+    return weights[0] * a + weights[1] * b + weights[2] * c;
+  }
+  Eigen::Vector3d Normal() const { return (b - a).cross(c - a).normalized(); }
+};
+
+TEST(BarycentricCoordinates, RebuildAPointOfTheTriangle) {
+  const Triangle t;
+  for (const Eigen::Vector3d& weights :
+       {Eigen::Vector3d(0.2, 0.3, 0.5),
+        Eigen::Vector3d(1, 0, 0),
+        Eigen::Vector3d(0, 0.5, 0.5),
+        Eigen::Vector3d(1.0 / 3, 1.0 / 3, 1.0 / 3)}) {
+    const Eigen::Vector3d result =
+        BarycentricCoordinates(t.Point(weights), t.a, t.b, t.c);
+    EXPECT_LT((result - weights).norm(), 1e-12) << result.transpose();
+    EXPECT_NEAR(result.sum(), 1.0, 1e-15);
+    // A point off the plane gets the weights of its projection.
+    const Eigen::Vector3d off = t.Point(weights) + 0.7 * t.Normal();
+    EXPECT_LT((BarycentricCoordinates(off, t.a, t.b, t.c) - weights).norm(),
+              1e-12);
+  }
+}
+
+TEST(BarycentricCoordinates, PointsOutsideAreClampedToTheTriangle) {
+  const Triangle t;
+  // Beyond edge bc (weight of a = -0.4): a's weight becomes 0 and the others
+  // keep their ratio.
+  const Eigen::Vector3d beyond =
+      BarycentricCoordinates(t.Point({-0.4, 0.6, 0.8}), t.a, t.b, t.c);
+  EXPECT_LT((beyond - Eigen::Vector3d(0, 0.6 / 1.4, 0.8 / 1.4)).norm(), 1e-12)
+      << beyond.transpose();
+  // Past corner a (two negative weights): the corner.
+  const Eigen::Vector3d corner =
+      BarycentricCoordinates(t.Point({2.0, -0.5, -0.5}), t.a, t.b, t.c);
+  EXPECT_LT((corner - Eigen::Vector3d(1, 0, 0)).norm(), 1e-12);
+  EXPECT_GE(corner.minCoeff(), 0.0);
+}
+
+TEST(BarycentricCoordinates, TinyAndDegenerateTriangles) {
+  // Scale does not matter: a micrometre copy of the triangle.
+  const Triangle t;
+  const double scale = 1e-6;
+  const Eigen::Vector3d weights(0.6, 0.1, 0.3);
+  const Eigen::Vector3d tiny = BarycentricCoordinates(
+      scale * t.Point(weights), scale * t.a, scale * t.b, scale * t.c);
+  EXPECT_LT((tiny - weights).norm(), 1e-9);
+  // Collinear corners and a single point: equal weights, never NaN.
+  const Eigen::Vector3d third = Eigen::Vector3d::Constant(1.0 / 3);
+  EXPECT_EQ(BarycentricCoordinates(Eigen::Vector3d(0.5, 1, 0),
+                                   Eigen::Vector3d::Zero(),
+                                   Eigen::Vector3d::UnitX(),
+                                   2 * Eigen::Vector3d::UnitX()),
+            third);
+  EXPECT_EQ(BarycentricCoordinates(Eigen::Vector3d::Ones(), t.a, t.a, t.a),
+            third);
 }
 
 }  // namespace
