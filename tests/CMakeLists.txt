@@ -8,57 +8,36 @@ add_test(NAME tests_package_consumer
                  ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(tests_package_consumer PROPERTIES LABELS integration)
 
-# pina_prepare end to end on a generated sequence (helper "data").
-if(PINA_BUILD_TOOLS)
-  pina_add_test(tests_prepare_tool_test prepare_tool_test.cc DEPS pina_ceres)
-  target_compile_definitions(tests_prepare_tool_test PRIVATE
-    PINA_PREPARE_BINARY="$<TARGET_FILE:pina_prepare>")
-  add_dependencies(tests_prepare_tool_test pina_prepare)
-  set_tests_properties(tests_prepare_tool_test PROPERTIES LABELS integration)
-endif()
+# pina_add_tool_test(NAME SOURCE TOOLS tool...): a gtest executable that runs
+# the tools end to end (label "integration"). Each tool pina_foo is built first
+# and its path is passed as the macro PINA_FOO_BINARY.
+function(pina_add_tool_test name source)
+  cmake_parse_arguments(ARG "" "" "TOOLS" ${ARGN})
+  pina_add_test(${name} ${source} DEPS pina_ceres)
+  foreach(tool ${ARG_TOOLS})
+    string(TOUPPER ${tool} macro)
+    target_compile_definitions(${name} PRIVATE
+      ${macro}_BINARY="$<TARGET_FILE:${tool}>")
+    add_dependencies(${name} ${tool})
+  endforeach()
+  set_tests_properties(${name} PROPERTIES LABELS integration)
+endfunction()
 
-# pina_eval and pina_bench end to end.
 if(PINA_BUILD_TOOLS)
-  pina_add_test(tests_eval_tool_test eval_tool_test.cc DEPS pina_ceres)
-  target_compile_definitions(tests_eval_tool_test PRIVATE
-    PINA_EVAL_BINARY="$<TARGET_FILE:pina_eval>"
-    PINA_BENCH_BINARY="$<TARGET_FILE:pina_bench>")
-  add_dependencies(tests_eval_tool_test pina_eval pina_bench)
-  set_tests_properties(tests_eval_tool_test PROPERTIES LABELS integration)
-endif()
-
-# pina_init end to end on a generated sequence.
-if(PINA_BUILD_TOOLS)
-  pina_add_test(tests_init_tool_test init_tool_test.cc DEPS pina_ceres)
-  target_compile_definitions(tests_init_tool_test PRIVATE
-    PINA_INIT_BINARY="$<TARGET_FILE:pina_init>")
-  add_dependencies(tests_init_tool_test pina_init)
-  set_tests_properties(tests_init_tool_test PROPERTIES LABELS integration)
-endif()
-
-# pina_synth end to end: the written layout and bad flags.
-if(PINA_BUILD_TOOLS)
-  pina_add_test(tests_pina_synth_tool_test pina_synth_tool_test.cc DEPS pina_ceres)
-  target_compile_definitions(tests_pina_synth_tool_test PRIVATE
-    PINA_SYNTH_BINARY="$<TARGET_FILE:pina_synth>")
-  add_dependencies(tests_pina_synth_tool_test pina_synth)
-  set_tests_properties(tests_pina_synth_tool_test PROPERTIES LABELS integration)
-endif()
-
-# pina_animate end to end on a tiny avatar.
-if(PINA_BUILD_TOOLS)
-  pina_add_test(tests_animate_tool_test animate_tool_test.cc DEPS pina_ceres)
-  target_compile_definitions(tests_animate_tool_test PRIVATE
-    PINA_ANIMATE_BINARY="$<TARGET_FILE:pina_animate>")
-  add_dependencies(tests_animate_tool_test pina_animate)
-  set_tests_properties(tests_animate_tool_test PROPERTIES LABELS integration)
-endif()
-
-# pina_fit end to end: the body fit when no poses are given, invalid frames, bad input.
-if(PINA_BUILD_TOOLS)
-  pina_add_test(tests_fit_tool_test fit_tool_test.cc DEPS pina_ceres)
-  target_compile_definitions(tests_fit_tool_test PRIVATE
-    PINA_FIT_BINARY="$<TARGET_FILE:pina_fit>")
-  add_dependencies(tests_fit_tool_test pina_fit)
-  set_tests_properties(tests_fit_tool_test PROPERTIES LABELS integration)
+  # pina_prepare on a generated sequence.
+  pina_add_tool_test(tests_prepare_tool_test prepare_tool_test.cc
+    TOOLS pina_prepare)
+  # pina_eval and pina_bench.
+  pina_add_tool_test(tests_eval_tool_test eval_tool_test.cc
+    TOOLS pina_eval pina_bench)
+  # pina_init on a generated sequence.
+  pina_add_tool_test(tests_init_tool_test init_tool_test.cc TOOLS pina_init)
+  # pina_synth: the written layout and bad flags.
+  pina_add_tool_test(tests_pina_synth_tool_test pina_synth_tool_test.cc
+    TOOLS pina_synth)
+  # pina_animate on a tiny avatar.
+  pina_add_tool_test(tests_animate_tool_test animate_tool_test.cc
+    TOOLS pina_animate)
+  # pina_fit: the body fit when no poses are given, invalid frames, bad input.
+  pina_add_tool_test(tests_fit_tool_test fit_tool_test.cc TOOLS pina_fit)
 endif()
