@@ -12,6 +12,7 @@
 #include <memory>
 #include <set>
 #include <string>
+#include <utility>
 
 #include "pina_ceres/geometry/mesh_distance.h"
 #include "pina_ceres/init/personal_shape_residuals.h"

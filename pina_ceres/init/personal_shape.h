@@ -26,7 +26,18 @@
 // fades. Only body points the camera sees may be pulled: vertices facing the
 // camera and not behind the body's own rendered depth
 // (init/body_visibility.h), and not hidden behind an observed surface in
-// front of them along their camera ray (loose clothing, an occluder).
+// front of them along their camera ray (loose clothing, an occluder). The
+// offsets are bounded (max_outward_offset): correspondences are refreshed
+// every outer iteration, and without a bound a body part touching loose
+// clothing (a hand against a skirt) creeps into it. Whole-surface
+// observations (FrameObservation::whole_surface: scans) have no camera: every
+// body vertex may be pulled.
+//
+// What depth cannot separate, the fit does not either: a tight waistband or
+// hair within a centimetre or two of the body is taken for body (measured on
+// personal_shape_test's skirt: the hips grow by up to 1.2 cm, the head by up
+// to the 2 cm bound), and a belly is recovered only in part (a 2.5 cm bump:
+// mean error 15 -> 7 mm), since observations outside the body pull weakly.
 //
 // The personalised body (PersonalizedBody) is a complete BodyModel whose
 // template IS the subject at the fitted betas: use it with betas = 0 (a
@@ -83,11 +94,8 @@ struct PersonalShapeOptions {
   // offsets' heights along the rest normals.
   double offset_smoothness_weight = 200.0;
   double offset_magnitude_weight = 0.15;
-  // Bounds of the offsets along the outward rest normal (metres). The data
-  // terms are re-matched every outer iteration, so without a bound a body
-  // part next to loose clothing could creep into it by up to clothing_margin
-  // per iteration; soft tissue beyond the betas stays within a few
-  // centimetres.
+  // Bounds of the offsets along the outward rest normal (metres; see the
+  // top of the file).
   double max_outward_offset = 0.02;
   double max_inward_offset = 0.04;
   double min_bone_scale = 0.7;
