@@ -125,6 +125,12 @@ TEST(AnimateTool, BadInputsFailWithOneLine) {
                  "--avatar=tiny.avatar --motion=reach.npz --output_dir=out"),
       out,
       "reach.npz");  // Missing file.
+  ExpectOneLineErrorAndNoOutput(
+      RunAnimate(root,
+                 "--avatar=tiny.avatar --motion=squat --output_dir=out "
+                 "--mise_upsampling_steps=9"),
+      out,
+      "--mise_upsampling_steps must be in 0..6, got 9");
 }
 
 }  // namespace

@@ -106,12 +106,8 @@ int Run() {
   PINA_INPUT_CHECK(!FLAGS_motion.empty(),
                    "no motion given (--motion=NAME or poses.npz)");
   PINA_INPUT_CHECK(FLAGS_num_frames >= 0, "--num_frames must be >= 0");
-  PINA_INPUT_CHECK(
-      FLAGS_mise_base_resolution >= 2 && FLAGS_mise_base_resolution <= 1024,
-      "--mise_base_resolution must be in 2..1024");
-  PINA_INPUT_CHECK(
-      FLAGS_mise_upsampling_steps >= 0 && FLAGS_mise_upsampling_steps <= 6,
-      "--mise_upsampling_steps must be in 0..6");
+  const MiseOptions mise = MiseOptionsFromFlagValues(
+      FLAGS_mise_base_resolution, FLAGS_mise_upsampling_steps);
   // Everything is read before anything is written: bad input leaves no
   // output behind.
   const Avatar avatar = ReadAvatar(avatar_path);
@@ -132,9 +128,6 @@ int Run() {
                    " betas but the body model has ",
                    body.num_betas());
   const PoseSequence motion = LoadMotion(motion_name, FLAGS_num_frames);
-  MiseOptions mise;
-  mise.base_resolution = FLAGS_mise_base_resolution;
-  mise.num_upsampling_steps = FLAGS_mise_upsampling_steps;
 
   const std::string mesh_dir = JoinPath(output_dir, "meshes");
   CreateDirectories(mesh_dir);

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <limits>
 
+#include "pina_ceres/util/error.h"
+
 namespace pina {
 namespace {
 
@@ -74,6 +76,33 @@ void EvaluateSamples(const IsoSurfaceGrid& grid,
 }
 
 }  // namespace
+
+MiseOptions MiseOptionsFromFlagValues(int base_resolution,
+                                      int num_upsampling_steps) {
+  constexpr int kMaxCells = 1024;
+  PINA_INPUT_CHECK(base_resolution >= 4 && base_resolution <= kMaxCells,
+                   "--mise_base_resolution must be in 4..",
+                   kMaxCells,
+                   ", got ",
+                   base_resolution);
+  PINA_INPUT_CHECK(num_upsampling_steps >= 0 && num_upsampling_steps <= 6,
+                   "--mise_upsampling_steps must be in 0..6, got ",
+                   num_upsampling_steps);
+  PINA_INPUT_CHECK(
+      (static_cast<int64_t>(base_resolution) << num_upsampling_steps) <=
+          kMaxCells,
+      "--mise_base_resolution x 2^--mise_upsampling_steps (the final cells) "
+      "must be at most ",
+      kMaxCells,
+      ", got ",
+      base_resolution,
+      " x 2^",
+      num_upsampling_steps);
+  MiseOptions options;
+  options.base_resolution = base_resolution;
+  options.num_upsampling_steps = num_upsampling_steps;
+  return options;
+}
 
 IsoSurfaceGrid MiseGrid(const Eigen::AlignedBox3d& box,
                         const MiseOptions& options) {

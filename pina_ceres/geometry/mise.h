@@ -50,6 +50,15 @@ struct MiseOptions {
   double band_factor = 1.0;
 };
 
+// The tools' MISE flags (--mise_base_resolution, --mise_upsampling_steps of
+// pina_fit and pina_animate) as options, checked once for all of them: throws
+// InputError naming the flag unless the base resolution is in 4..1024, the
+// steps in 0..6 and the final cells (base * 2^steps) at most 1024 along the
+// longest side (the final grid is held densely: 1024 cells along a standing
+// body's box are about 2 GB of samples).
+MiseOptions MiseOptionsFromFlagValues(int base_resolution,
+                                      int num_upsampling_steps);
+
 // Fills `values` (resized to points.cols()) with the field (signed distance,
 // negative inside) at the columns of `points`. Called once per level with
 // all of the level's new points, so it may batch and parallelise.

@@ -1,7 +1,8 @@
 // MISE against dense sampling on analytic SDFs: the same mesh, vertex for
 // vertex, at the same final lattice, with far fewer evaluations; thin parts
 // (a torus and a capsule thinner than a coarse cell) that the sign-change
-// criterion alone loses are kept by the distance band.
+// criterion alone loses are kept by the distance band. The tools' flag
+// values are checked in one place.
 #include "pina_ceres/geometry/mise.h"
 
 #include <gtest/gtest.h>
@@ -11,6 +12,7 @@
 #include <cstdio>
 
 #include "pina_ceres/geometry/iso_surface.h"
+#include "tests/test_util.h"
 
 namespace pina {
 namespace {
@@ -216,6 +218,25 @@ TEST(Mise, NoUpsamplingIsTheDenseGrid) {
   const Comparison c = Compare(SphereSdf, kCube, options);
   EXPECT_EQ(c.mise_evaluations, c.dense_evaluations);
   ExpectSameMesh(c.dense, c.mise);
+}
+
+TEST(MiseOptionsFromFlagValues, AcceptsTheToolRangeAndNamesTheBadFlag) {
+  const MiseOptions options = MiseOptionsFromFlagValues(16, 3);
+  EXPECT_EQ(options.base_resolution, 16);
+  EXPECT_EQ(options.num_upsampling_steps, 3);
+  EXPECT_EQ(options.band_factor, MiseOptions().band_factor);
+  EXPECT_EQ(MiseOptionsFromFlagValues(1024, 0).base_resolution, 1024);
+  EXPECT_EQ(MiseOptionsFromFlagValues(4, 6).num_upsampling_steps, 6);
+  EXPECT_EQ(InputErrorMessage([] { MiseOptionsFromFlagValues(3, 2); }),
+            "--mise_base_resolution must be in 4..1024, got 3");
+  EXPECT_EQ(InputErrorMessage([] { MiseOptionsFromFlagValues(32, -1); }),
+            "--mise_upsampling_steps must be in 0..6, got -1");
+  EXPECT_EQ(InputErrorMessage([] { MiseOptionsFromFlagValues(32, 7); }),
+            "--mise_upsampling_steps must be in 0..6, got 7");
+  EXPECT_NE(InputErrorMessage([] {
+              MiseOptionsFromFlagValues(32, 6);
+            }).find("the final cells) must be at most 1024, got 32 x 2^6"),
+            std::string::npos);
 }
 
 }  // namespace
