@@ -15,6 +15,7 @@
 #include <utility>
 
 #include "pina_ceres/geometry/mesh_distance.h"
+#include "pina_ceres/geometry/triangle.h"
 #include "pina_ceres/init/personal_shape_residuals.h"
 #include "pina_ceres/util/parallel.h"
 
@@ -39,23 +40,6 @@ std::vector<int> SelectFrames(const std::vector<FrameObservation>& frames,
     selected.push_back(usable[static_cast<size_t>(std::lround(position))]);
   }
   return selected;
-}
-
-// Barycentric coordinates of `p`, a point of the triangle (a, b, c).
-Eigen::Vector3d TriangleCoordinates(const Eigen::Vector3d& p,
-                                    const Eigen::Vector3d& a,
-                                    const Eigen::Vector3d& b,
-                                    const Eigen::Vector3d& c) {
-  const Eigen::Vector3d normal = (b - a).cross(c - a);
-  const double area2 = normal.squaredNorm();
-  if (area2 < 1e-24) return Eigen::Vector3d(1, 0, 0);
-  // Signed sub-triangle areas, clamped to the triangle.
-  Eigen::Vector3d weights((c - b).cross(p - b).dot(normal),
-                          (a - c).cross(p - c).dot(normal),
-                          (b - a).cross(p - a).dot(normal));
-  weights = weights.cwiseMax(0.0);
-  const double sum = weights.sum();
-  return sum > 0 ? Eigen::Vector3d(weights / sum) : Eigen::Vector3d(1, 0, 0);
 }
 
 TriangleMesh MeshOf(const BodyModel& body,
@@ -251,10 +235,10 @@ FramePairs PersonalShapeFitter::MakePairs(const FrameObservation& frame,
     const double outside = normal.dot(point - closest.point);
     if (outside > margin) continue;
     const Eigen::Vector3d barycentric =
-        TriangleCoordinates(closest.point,
-                            mesh.vertices[corners[0]],
-                            mesh.vertices[corners[1]],
-                            mesh.vertices[corners[2]]);
+        BarycentricCoordinates(closest.point,
+                               mesh.vertices[corners[0]],
+                               mesh.vertices[corners[1]],
+                               mesh.vertices[corners[2]]);
     pairs.surface.push_back({{corners[0], corners[1], corners[2]},
                              {barycentric[0], barycentric[1], barycentric[2]},
                              point,
