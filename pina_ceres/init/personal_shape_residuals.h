@@ -8,8 +8,9 @@
 // along the surface normal, so a tangential offset would only slide a vertex
 // (and the skinning weights it carries) along the surface, held by nothing
 // but the regularisers; and one unknown per vertex instead of three makes the
-// sparse Cholesky factorisation of the solve about 27 times cheaper (its cost
-// grows with the cube of the mesh separators' size).
+// sparse Cholesky factorisation of the solve much cheaper (measured on the
+// default body: 1.4 s -> 0.15 s per iteration; its cost grows with the cube
+// of the mesh separators' size).
 // Bone j (parent p(j) -> j, rest vector b_j = J_j - J_p(j) of the shaped body)
 // gets the length s_g(j) |b_j|, so the personalised rest joints are
 //   J'_0 = J_0,  J'_j = J'_p(j) + s_g(j) b_j.
