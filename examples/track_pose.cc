@@ -267,8 +267,19 @@ int main(int argc, char** argv) {
   return pina::RunTool(
       argc,
       argv,
-      "Tracks the pose of one depth frame with a fixed avatar.\n"
-      "  track_pose --avatar=A.avatar --depth=frame.png "
-      "--intrinsics=camera.json --init_poses=poses.npz --output=tracked.npz",
+      "Tracks the body pose of one depth frame with a learned avatar held "
+      "fixed: PINA's on-surface residuals in a ceres::Problem of one's own, "
+      "the frame's pose and translation as the variables (starting from row "
+      "--frame of --init_poses, world coordinates); writes the tracked pose "
+      "as a one-frame .npz.\n"
+      "\n"
+      "Example:\n"
+      "  track_pose --avatar=out/demo/fit/fitted.avatar "
+      "--depth=data_samples/walk/depth/000005.png "
+      "--mask=data_samples/walk/mask/000005.png "
+      "--intrinsics=data_samples/walk/intrinsics.json "
+      "--init_poses=data_samples/walk/init_poses.npz --frame=5 "
+      "--output=out/tracked.npz",
+      {"intrinsics", "init_poses", "depth_scale", "cam_from_world"},
       pina::Run);
 }

@@ -115,6 +115,46 @@ TEST(EvalTool, ScaledSphereAndFoldersMatchedByName) {
   ExpectOneErrorLineStartingWith(missing,
                                  "error: pred/c.ply: no predicted mesh");
   EXPECT_FALSE(fs::exists(JoinPath(dir, "missing.csv")));
+
+  // --allow_missing: the two pairs that exist are scored (the same numbers
+  // as without c.ply), and the output says what was skipped.
+  const ToolRun allowed =
+      RunEval(dir,
+              "--pred=pred --gt=gt --csv=allowed.csv --num_samples=20000 "
+              "--allow_missing");
+  ASSERT_EQ(allowed.exit_status, 0) << allowed.err;
+  EXPECT_NE(allowed.out.find("| mean (2 meshes) |"), std::string::npos)
+      << allowed.out;
+  EXPECT_NE(allowed.out.find("\nskipped 1 of 3 ground-truth meshes without a "
+                             "prediction: c.ply\n"),
+            std::string::npos)
+      << allowed.out;
+  EXPECT_EQ(allowed.out.substr(allowed.out.find("IoU: ")),
+            result.out.substr(result.out.find("IoU: ")));
+  EXPECT_EQ(ReadFileToString(JoinPath(dir, "allowed.csv")), csv);
+  // No prediction at all: still an error.
+  CreateDirectories(JoinPath(dir, "no_pred"));
+  ExpectOneErrorLineStartingWith(
+      RunEval(dir, "--pred=no_pred --gt=gt --allow_missing"),
+      "error: no_pred: no prediction for any of the 3 ground-truth meshes");
+}
+
+TEST(EvalTool, HelpShowsTheUsageAndTheToolsFlagsFirst) {
+  const ToolRun help = RunEval(MakeTestDir(), "--help");
+  EXPECT_EQ(help.exit_status, 0) << help.err;
+  EXPECT_EQ(help.out.rfind("pina_eval: Volumetric IoU", 0), 0u) << help.out;
+  const size_t example = help.out.find("\nExample:\n  pina_eval --pred=");
+  const size_t flags = help.out.find("\nFlags of pina_eval:\n");
+  const size_t allow = help.out.find("  --allow_missing (bool, default false)");
+  EXPECT_NE(example, std::string::npos) << help.out;
+  EXPECT_LT(example, flags);
+  EXPECT_LT(flags, allow);
+  EXPECT_EQ(help.out.find("logtostderr"), std::string::npos) << help.out;
+  // The libraries' flags are one --helpfull away.
+  const ToolRun full = RunEval(MakeTestDir(), "--helpfull");
+  EXPECT_EQ(full.exit_status, 0);
+  EXPECT_NE(full.out.find("logtostderr"), std::string::npos);
+  EXPECT_NE(full.out.find("allow_missing"), std::string::npos);
 }
 
 TEST(EvalTool, BadInputsFailWithOneLine) {
@@ -217,6 +257,19 @@ TEST(BenchTool, WritesTheBaselineTable) {
       std::string::npos)
       << no_meshes.err;
   EXPECT_FALSE(fs::exists(JoinPath(dir, "out/avatar.md")));
+
+  // --help: the tool's flags, then only the two shared flags it reads.
+  const ToolRun help = RunTool(PINA_BENCH_BINARY, dir, "--help");
+  EXPECT_EQ(help.exit_status, 0);
+  const size_t own = help.out.find("\nFlags of pina_bench:\n");
+  const size_t shared = help.out.find(
+      "\nShared flags (pina_ceres/data/sequence_flags.cc):\n"
+      "  --body_model (string, default \"\")");
+  EXPECT_NE(own, std::string::npos) << help.out;
+  EXPECT_LT(own, shared) << help.out;
+  EXPECT_NE(help.out.find("  --frame_stride (int32, default 1)"),
+            std::string::npos);
+  EXPECT_EQ(help.out.find("--depth_dir"), std::string::npos) << help.out;
 }
 
 }  // namespace

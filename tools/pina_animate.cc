@@ -190,9 +190,14 @@ int main(int argc, char** argv) {
   return pina::RunTool(
       argc,
       argv,
-      "Animates a learned avatar with a procedural motion or a pose "
-      "sequence.\n"
-      "  pina_animate --avatar=A.avatar --motion=NAME|poses.npz "
-      "--output_dir=OUT",
+      "Animates a learned avatar with a motion it was not trained on: a "
+      "procedural motion (squat, arm_raise, reach, twist, walk, turn, ...) "
+      "or a pose-sequence .npz; writes one mesh per frame "
+      "(OUT/meshes/NNNNNN.ply), preview.png and pina_animate.log.\n"
+      "\n"
+      "Example:\n"
+      "  pina_animate --avatar=out/demo/fit/fitted.avatar --motion=squat "
+      "--num_frames=10 --output_dir=out/animate",
+      {"body_model"},
       pina::Run);
 }

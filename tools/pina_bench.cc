@@ -133,9 +133,18 @@ int main(int argc, char** argv) {
   return pina::RunTool(
       argc,
       argv,
-      "Scores the scenarios of a folder (pina_synth output with ground truth): "
-      "baselines and optional avatar meshes, one Markdown table and CSV.\n"
-      "  pina_bench --scenarios_dir=DIR [--output=bench_table.md "
-      "--body_model=... --frame_stride=1 --max_frames=8 --avatar_dir=OUT]",
+      "Scores every scenario folder of --scenarios_dir (pina_synth output "
+      "with ground truth) on reconstruction (training frames) and animation "
+      "(unseen motion): volumetric IoU, Chamfer-L2 and normal consistency of "
+      "the naked proxy body posed with the initial and with the true poses "
+      "and, with --avatar_dir, of another tool's meshes; writes one Markdown "
+      "table, a CSV next to it and pina_bench.log.\n"
+      "\n"
+      "Example:\n"
+      "  pina_synth --output_dir=out/scenarios/tight --subject=tight "
+      "--num_frames=8 --test_motion=squat --num_test_frames=4\n"
+      "  pina_bench --scenarios_dir=out/scenarios "
+      "--output=out/bench/bench_table.md --max_frames=4",
+      {"body_model", "frame_stride"},
       pina::Run);
 }

@@ -193,7 +193,12 @@ int main(int argc, char** argv) {
   return pina::RunTool(
       argc,
       argv,
-      "Writes the default body model, posed meshes and a preview image.\n"
-      "Usage: pina_body --output_dir=OUT [--betas=b0,b1,...]",
+      "Writes the shipped default body in SMPL's .npz layout "
+      "(default_body.npz), its rest mesh, a few posed meshes and preview.png "
+      "(rest pose, Da-pose, walking, arms raised and squatting side by "
+      "side).\n"
+      "\n"
+      "Example:\n"
+      "  pina_body --output_dir=out/body --betas=1.5,0,0,0,0,0,0,0,0,0",
       pina::Main);
 }

@@ -9,8 +9,11 @@
 // .ply/.obj mesh of GT_DIR is matched with the PRED_DIR mesh of the same file
 // name (or the same stem with the other extension); the table has one row per
 // mesh (plus the volume IoU of the uniform points alone, see
-// mesh_metrics.h), and the three lines give the means. --csv writes the same
-// numbers (atomically). Every input is checked before the first evaluation.
+// mesh_metrics.h), and the three lines give the means. A GT mesh without a
+// prediction is an error, or with --allow_missing skipped: the pairs that
+// exist are scored and a line says how many were skipped and which. --csv
+// writes the same numbers (atomically). Every input is checked before the
+// first evaluation.
 #include <gflags/gflags.h>
 
 #include <cstdio>
@@ -33,6 +36,11 @@ DEFINE_int32(num_samples,
              100000,
              "IoU points, and surface samples per mesh for Chamfer and NC.");
 DEFINE_uint64(seed, 1, "Seed of every random sample.");
+DEFINE_bool(allow_missing,
+            false,
+            "Folders: score the ground-truth meshes that have a prediction "
+            "and report the others as skipped (e.g. frames a fit left out), "
+            "instead of failing.");
 DEFINE_double(near_surface_sigma,
               0.01,
               "Offset sigma of the near-surface IoU points (mesh units, "
@@ -54,10 +62,19 @@ bool IsMeshFile(const fs::path& path) {
   return extension == ".ply" || extension == ".obj";
 }
 
-// The GT meshes of `gt_dir` with their counterparts in `pred_dir`.
-std::vector<MeshPair> MatchFolders(const std::string& pred_dir,
-                                   const std::string& gt_dir) {
+struct Inputs {
   std::vector<MeshPair> pairs;
+  // GT file names without a prediction (--allow_missing).
+  std::vector<std::string> skipped;
+};
+
+// The GT meshes of `gt_dir` with their counterparts in `pred_dir`; those
+// without one are an error unless `allow_missing`.
+Inputs MatchFolders(const std::string& pred_dir,
+                    const std::string& gt_dir,
+                    bool allow_missing) {
+  Inputs inputs;
+  std::vector<MeshPair>& pairs = inputs.pairs;
   for (const std::string& gt : ListFiles(gt_dir, "")) {
     if (!IsMeshFile(gt)) continue;
     const fs::path gt_path(gt);
@@ -68,21 +85,34 @@ std::vector<MeshPair> MatchFolders(const std::string& pred_dir,
           gt_path.extension() == ".ply" ? ".obj" : ".ply";
       const std::string other =
           JoinPath(pred_dir, gt_path.stem().string() + other_extension);
+      if (allow_missing && !fs::is_regular_file(other)) {
+        inputs.skipped.push_back(name);
+        continue;
+      }
       PINA_INPUT_CHECK(fs::is_regular_file(other),
                        pred,
                        ": no predicted mesh for ground truth '",
                        gt,
-                       "' (expected the same file name in --pred)");
+                       "' (expected the same file name in --pred, or "
+                       "--allow_missing)");
       pred = other;
     }
     pairs.push_back({name, pred, gt});
   }
-  PINA_INPUT_CHECK(
-      !pairs.empty(), gt_dir, ": no .ply or .obj meshes in the folder");
-  return pairs;
+  PINA_INPUT_CHECK(!pairs.empty() || !inputs.skipped.empty(),
+                   gt_dir,
+                   ": no .ply or .obj meshes in the folder");
+  PINA_INPUT_CHECK(!pairs.empty(),
+                   pred_dir,
+                   ": no prediction for any of the ",
+                   inputs.skipped.size(),
+                   " ground-truth meshes of '",
+                   gt_dir,
+                   "'");
+  return inputs;
 }
 
-std::vector<MeshPair> InputPairs() {
+Inputs ReadInputs() {
   PINA_INPUT_CHECK(!FLAGS_pred.empty(), "--pred is required");
   PINA_INPUT_CHECK(!FLAGS_gt.empty(), "--gt is required");
   PINA_INPUT_CHECK(fs::exists(FLAGS_pred), FLAGS_pred, ": does not exist");
@@ -95,8 +125,26 @@ std::vector<MeshPair> InputPairs() {
                    pred_is_dir ? "folder" : "mesh file",
                    " like ",
                    pred_is_dir ? FLAGS_pred : FLAGS_gt);
-  if (pred_is_dir) return MatchFolders(FLAGS_pred, FLAGS_gt);
-  return {{fs::path(FLAGS_gt).filename().string(), FLAGS_pred, FLAGS_gt}};
+  if (pred_is_dir) {
+    return MatchFolders(FLAGS_pred, FLAGS_gt, FLAGS_allow_missing);
+  }
+  Inputs inputs;
+  inputs.pairs = {
+      {fs::path(FLAGS_gt).filename().string(), FLAGS_pred, FLAGS_gt}};
+  return inputs;
+}
+
+// "skipped 1 of 3 ground-truth meshes without a prediction: c.ply".
+std::string SkippedLine(const Inputs& inputs) {
+  std::string line = StrCat("skipped ",
+                            inputs.skipped.size(),
+                            " of ",
+                            inputs.skipped.size() + inputs.pairs.size(),
+                            " ground-truth meshes without a prediction");
+  for (size_t i = 0; i < inputs.skipped.size(); ++i) {
+    line += (i == 0 ? ": " : ", ") + inputs.skipped[i];
+  }
+  return line + "\n";
 }
 
 TriangleMesh ReadEvaluableMesh(const std::string& path) {
@@ -120,7 +168,8 @@ std::string CsvRow(const std::string& name, const MeshMetrics& metrics) {
 
 int Run() {
   PINA_INPUT_CHECK(FLAGS_num_samples > 0, "--num_samples must be positive");
-  const std::vector<MeshPair> pairs = InputPairs();
+  const Inputs inputs = ReadInputs();
+  const std::vector<MeshPair>& pairs = inputs.pairs;
   // Read everything first, so that a bad file fails before any work.
   std::vector<TriangleMesh> preds, gts;
   for (const MeshPair& pair : pairs) {
@@ -168,6 +217,9 @@ int Run() {
                 mean.volume_iou);
     csv += CsvRow("mean", mean);
   }
+  if (FLAGS_allow_missing && fs::is_directory(FLAGS_gt)) {
+    std::printf("%s", SkippedLine(inputs).c_str());
+  }
   std::printf("IoU: %.4f\nChamfer-L2 (cm): %.4f\nNC: %.4f\n",
               mean.iou,
               mean.chamfer_l2_cm,
@@ -183,10 +235,15 @@ int main(int argc, char** argv) {
   return pina::RunTool(
       argc,
       argv,
-      "Volumetric IoU, Chamfer-L2 (cm) and normal consistency of predicted "
-      "meshes against ground truth.\n"
-      "  pina_eval --pred=P --gt=G [--csv=FILE --num_samples=100000 --seed=1]\n"
-      "P and G are two meshes (.ply/.obj) or two folders matched by file "
-      "name.",
+      "Volumetric IoU, Chamfer-L2 (cm) and normal consistency of a predicted "
+      "mesh against ground truth (definitions in "
+      "pina_ceres/eval/mesh_metrics.h). --pred and --gt are two meshes "
+      "(.ply/.obj) or two folders whose meshes are matched by file name (one "
+      "table row each, then the means); with --allow_missing, ground-truth "
+      "meshes without a prediction are skipped and counted.\n"
+      "\n"
+      "Example:\n"
+      "  pina_eval --pred=out/fit/meshes --gt=out/scenarios/tight/gt/train "
+      "--allow_missing --csv=out/eval.csv",
       pina::Run);
 }

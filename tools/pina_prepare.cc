@@ -129,8 +129,14 @@ int main(int argc, char** argv) {
   return pina::RunTool(
       argc,
       argv,
-      "pina_prepare --flagfile=seq.flags --output_dir=OUT\n"
-      "Writes OUT/frame_XXXXXX.ply: cleaned camera-frame points with PCA "
-      "normals and their confidence.",
+      "Turns an RGB-D sequence into one point cloud per frame: depth "
+      "back-projected under the mask, outliers removed (PCL), PCA normals "
+      "(FLANN k-NN) with their confidence; writes "
+      "OUT/frame_NNNNNN.ply and pina_prepare.log, only when every frame "
+      "succeeded.\n"
+      "\n"
+      "Example:\n"
+      "  pina_prepare --flagfile=data_samples/walk/seq.flags "
+      "--output_dir=out/prepared",
       pina::Run);
 }

@@ -275,7 +275,13 @@ int main(int argc, char** argv) {
   return pina::RunTool(
       argc,
       argv,
-      "Pretrains an avatar's networks on the proxy body in canonical space.\n"
-      "  pina_pretrain --output_dir=OUT [--body_model=smpl.npz]",
+      "Stage 1 of PINA: pretrains an avatar's shape and skinning networks in "
+      "canonical space on the proxy body (the default body, or --body_model); "
+      "writes pretrained.avatar, canonical.ply (its zero level set), "
+      "canonical_body.ply, losses.csv and pina_pretrain.log.\n"
+      "\n"
+      "Example:\n"
+      "  pina_pretrain --output_dir=out/pretrain --time_limit=60",
+      {"body_model"},
       pina::Run);
 }

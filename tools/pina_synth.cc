@@ -300,13 +300,19 @@ int main(int argc, char** argv) {
   return pina::RunTool(
       argc,
       argv,
-      "Renders a synthetic RGB-D sequence.\n"
-      "  pina_synth --output_dir=OUT [--num_frames=N --subject=NAME "
-      "--motion=NAME --test_motion=NAME --num_test_frames=N --noise=NAME "
-      "...]\n"
-      "Pose-initialisation scenarios: --random_betas=A --shape_seed=N, "
-      "--leg_scale --arm_scale --torso_scale --head_scale (the true body is "
-      "then gt/body.npz), --camera_distance --camera_height (close camera), "
-      "--empty_frames=3,7, --write_gt_joints (gt/joints_in_view.npz).",
+      "Renders a synthetic RGB-D sequence of a clothed subject (the default "
+      "body or --body_model, wearing a garment preset) in a procedural motion "
+      "or a pose file, through a depth sensor model, in the input format "
+      "every pina tool reads, with the ground-truth clothed meshes of the "
+      "training frames and of an unseen test motion. Pose-initialisation "
+      "scenarios: --random_betas=A --shape_seed=N, --leg_scale --arm_scale "
+      "--torso_scale --head_scale (the true body is then gt/body.npz), "
+      "--camera_distance --camera_height (close camera), --empty_frames=3,7, "
+      "--write_gt_joints (gt/joints_in_view.npz).\n"
+      "\n"
+      "Example:\n"
+      "  pina_synth --output_dir=out/synth --subject=skirt --noise=kinect "
+      "--num_frames=20 --test_motion=squat --num_test_frames=10",
+      {"body_model", "depth_scale"},
       pina::Run);
 }

@@ -1,23 +1,201 @@
 #include "pina_ceres/util/tool_main.h"
 
-#include <cstdio>
-#include <exception>
-
 #include <gflags/gflags.h>
 #include <glog/logging.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <sstream>
+#include <vector>
 
 #include "pina_ceres/util/error.h"
 
 namespace pina {
+namespace {
 
-int RunTool(int argc,
-            char** argv,
-            const std::string& usage,
-            const std::function<int()>& body) {
+constexpr int kHelpColumns = 80;
+
+// Appends `text` to `out` wrapped at kHelpColumns, every line indented by
+// `indent` spaces.
+void AppendWrapped(const std::string& text, int indent, std::string* out) {
+  std::istringstream words(text);
+  std::string word;
+  std::string line;
+  const std::string margin(indent, ' ');
+  while (words >> word) {
+    if (!line.empty() && static_cast<int>(margin.size() + line.size() + 1 +
+                                          word.size()) > kHelpColumns) {
+      *out += margin + line + "\n";
+      line.clear();
+    }
+    line += (line.empty() ? "" : " ") + word;
+  }
+  if (!line.empty()) *out += margin + line + "\n";
+}
+
+// Appends a command line, broken at spaces into shell continuation lines
+// (" \\" and 4 more spaces of indent) where it is longer than kHelpColumns.
+void AppendCommand(const std::string& command, std::string* out) {
+  const size_t indent = command.find_first_not_of(' ');
+  if (indent == std::string::npos) {
+    *out += "\n";
+    return;
+  }
+  std::string line = command.substr(0, indent);
+  const std::string continuation(indent + 4, ' ');
+  std::istringstream words(command.substr(indent));
+  std::string word;
+  bool first = true;
+  while (words >> word) {
+    if (!first &&
+        line.size() + 1 + word.size() + 2 > static_cast<size_t>(kHelpColumns)) {
+      *out += line + " \\\n";
+      line = continuation;
+      first = true;
+    }
+    line += (first ? "" : " ") + word;
+    first = false;
+  }
+  *out += line + "\n";
+}
+
+// The usage text: lines that start with a space are commands (kept, or
+// broken as shell continuations), the other runs of lines wrapped as
+// paragraphs.
+std::string FormattedUsage(const std::string& program,
+                           const std::string& usage) {
+  std::string out;
+  std::istringstream lines(program + ": " + usage);
+  std::string line, paragraph;
+  auto flush = [&] {
+    if (!paragraph.empty()) AppendWrapped(paragraph, 0, &out);
+    paragraph.clear();
+  };
+  while (std::getline(lines, line)) {
+    if (line.empty()) {
+      flush();
+      out += "\n";
+    } else if (line[0] == ' ') {
+      flush();
+      AppendCommand(line, &out);
+    } else {
+      paragraph += (paragraph.empty() ? "" : " ") + line;
+    }
+  }
+  flush();
+  return out;
+}
+
+std::string FlagEntry(const gflags::CommandLineFlagInfo& flag) {
+  // Doubles with 6 significant digits (gflags stores 0.1 as
+  // "0.10000000000000001").
+  const std::string shown_default =
+      flag.type == "string"   ? "\"" + flag.default_value + "\""
+      : flag.type == "double" ? StrCat(std::stod(flag.default_value))
+                              : flag.default_value;
+  std::string entry = StrCat(
+      "  --", flag.name, " (", flag.type, ", default ", shown_default, ")\n");
+  AppendWrapped(flag.description, 6, &entry);
+  return entry;
+}
+
+// The files that define glog's and gflags' own flags, found by flags each of
+// them is known to define (a flag this version lacks is skipped).
+std::set<std::string> LibraryFlagFiles() {
+  std::set<std::string> files;
+  for (const char* name : {"logtostderr",
+                           "log_dir",
+                           "symbolize_stacktrace",
+                           "v",
+                           "vmodule",
+                           "flagfile",
+                           "help",
+                           "tab_completion_columns"}) {
+    gflags::CommandLineFlagInfo info;
+    if (gflags::GetCommandLineFlagInfo(name, &info)) {
+      files.insert(info.filename);
+    }
+  }
+  return files;
+}
+
+// A flag's file as a reader finds it in the tree: from "pina_ceres/" on when
+// the path has it (build paths start with ../ or an absolute prefix).
+std::string DisplayPath(const std::string& filename) {
+  const size_t library = filename.find("pina_ceres/");
+  if (library != std::string::npos) return filename.substr(library);
+  return std::filesystem::path(filename).filename().string();
+}
+
+bool HelpFlagSet(const char* name) {
+  std::string value;
+  return gflags::GetCommandLineOption(name, &value) && value == "true";
+}
+
+}  // namespace
+
+std::string ToolHelp(const std::string& program,
+                     const std::string& usage,
+                     const std::vector<std::string>* shared_flags) {
+  std::vector<gflags::CommandLineFlagInfo> flags;
+  gflags::GetAllFlags(&flags);  // Sorted by file, then name.
+  const std::set<std::string> library_files = LibraryFlagFiles();
+  std::string own;
+  std::map<std::string, std::string> shared;  // File -> entries.
+  for (const gflags::CommandLineFlagInfo& flag : flags) {
+    if (library_files.count(flag.filename) > 0) continue;
+    if (std::filesystem::path(flag.filename).stem().string() == program) {
+      own += FlagEntry(flag);
+    } else if (shared_flags == nullptr ||
+               std::find(shared_flags->begin(),
+                         shared_flags->end(),
+                         flag.name) != shared_flags->end()) {
+      shared[DisplayPath(flag.filename)] += FlagEntry(flag);
+    }
+  }
+  std::string help = FormattedUsage(program, usage);
+  if (!own.empty()) help += StrCat("\nFlags of ", program, ":\n", own);
+  for (const auto& [file, entries] : shared) {
+    help += StrCat("\nShared flags (", file, "):\n", entries);
+  }
+  help += "\n";
+  AppendWrapped(
+      "--flagfile=FILE reads flags from FILE, one per line. --helpfull lists "
+      "every flag, with those of the logging (glog) and flag (gflags) "
+      "libraries.",
+      0,
+      &help);
+  return help;
+}
+
+namespace {
+
+int RunToolWithHelp(int argc,
+                    char** argv,
+                    const std::string& usage,
+                    const std::vector<std::string>* shared_flags,
+                    const std::function<int()>& body) {
   google::InitGoogleLogging(argv[0]);
   FLAGS_logtostderr = true;
   gflags::SetUsageMessage(usage);
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  // gflags' own --help lists glog's and gflags' flags among the tool's and
+  // exits with status 1; --help and --helpfull are handled here, the other
+  // help flags (--helpshort, --helpmatch=S, --version, ...) by gflags.
+  gflags::ParseCommandLineNonHelpFlags(&argc, &argv, true);
+  const std::string program = gflags::ProgramInvocationShortName();
+  if (HelpFlagSet("help")) {
+    std::fputs(ToolHelp(program, usage, shared_flags).c_str(), stdout);
+    return 0;
+  }
+  if (HelpFlagSet("helpfull")) {
+    gflags::ShowUsageWithFlags(program.c_str());
+    return 0;
+  }
+  gflags::HandleCommandLineHelpFlags();
   try {
     return body();
   } catch (const InputError& error) {
@@ -29,14 +207,33 @@ int RunTool(int argc,
   }
 }
 
+}  // namespace
+
+int RunTool(int argc,
+            char** argv,
+            const std::string& usage,
+            const std::function<int()>& body) {
+  return RunToolWithHelp(argc, argv, usage, nullptr, body);
+}
+
+int RunTool(int argc,
+            char** argv,
+            const std::string& usage,
+            const std::vector<std::string>& shared_flags,
+            const std::function<int()>& body) {
+  return RunToolWithHelp(argc, argv, usage, &shared_flags, body);
+}
+
 namespace {
 
-// Copies every log line to one file with a fixed name (glog's own files carry dates and
-// pids in their names, which users cannot find).
+// Copies every log line to one file with a fixed name (glog's own files carry
+// dates and pids in their names, which users cannot find).
 class FileLogSink : public google::LogSink {
  public:
-  explicit FileLogSink(const std::string& path) : file_(std::fopen(path.c_str(), "w")) {
-    PINA_INPUT_CHECK(file_ != nullptr, "cannot open log file '", path, "' for writing");
+  explicit FileLogSink(const std::string& path)
+      : file_(std::fopen(path.c_str(), "w")) {
+    PINA_INPUT_CHECK(
+        file_ != nullptr, "cannot open log file '", path, "' for writing");
   }
   void send(google::LogSeverity severity,
             const char* full_filename,

@@ -1,23 +1,48 @@
-// Shared start-up for the command-line tools: glog/gflags initialisation, logging to
-// <output_dir>/<tool>.log as well as stderr, and turning InputError into a one-line
-// message with exit status 1.
+// Shared start-up for the command-line tools: glog/gflags initialisation, the
+// tools' own --help, logging to <output_dir>/<tool>.log as well as stderr, and
+// turning InputError into a one-line message with exit status 1.
 #ifndef PINA_CERES_UTIL_TOOL_MAIN_H_
 #define PINA_CERES_UTIL_TOOL_MAIN_H_
 
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace pina {
 
-// Parses flags (including --flagfile), initialises logging and runs `body`. Returns the
-// process exit status: 0 on success, 1 on InputError or any std::exception.
+// Parses flags (including --flagfile), initialises logging and runs `body`.
+// Returns the process exit status: 0 on success (and after --help), 1 on
+// InputError or any std::exception.
+//
+// `usage` is what --help prints first: one paragraph on what the tool does
+// (wrapped to the terminal's 80 columns), then a blank line and an example,
+// e.g. "Example:\n  pina_prepare --flagfile=data_samples/walk/seq.flags ...";
+// lines that start with a space are printed as they are. --help then lists
+// the tool's own flags (those defined in the file named like the program, e.g.
+// tools/pina_bench.cc), then the project's shared flags by file (e.g.
+// pina_ceres/data/sequence_flags.cc); the flags of glog and gflags themselves
+// appear only under --helpfull.
 int RunTool(int argc,
             char** argv,
             const std::string& usage,
             const std::function<int()>& body);
+// The same for a tool that reads only some of the shared flags it links (e.g.
+// pina_bench: --body_model and --frame_stride of the sequence flags): --help
+// lists those of `shared_flags` only (the others are still accepted).
+int RunTool(int argc,
+            char** argv,
+            const std::string& usage,
+            const std::vector<std::string>& shared_flags,
+            const std::function<int()>& body);
 
-// Starts writing a log file next to the outputs (called by tools once the output folder
-// is known).
+// The --help text of `program` (RunTool prints it; exposed for tests), with
+// the shared flags in `shared_flags` only, or all of them when it is null.
+std::string ToolHelp(const std::string& program,
+                     const std::string& usage,
+                     const std::vector<std::string>* shared_flags = nullptr);
+
+// Starts writing a log file next to the outputs (called by tools once the
+// output folder is known).
 void LogToFile(const std::string& log_path);
 
 }  // namespace pina
