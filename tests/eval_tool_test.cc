@@ -238,6 +238,24 @@ TEST(BenchTool, WritesTheBaselineTable) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5) << csv;
   EXPECT_TRUE(fs::exists(JoinPath(dir, "out/pina_bench.log")));
 
+  // OpenMP's threads wait passively unless the user chose otherwise: a tool
+  // started without OMP_WAIT_POLICY sets it (re-executing itself), and its
+  // log's first line records the policy.
+  for (const auto& [environment, expected] :
+       {std::pair<std::string, std::string>{"env -u OMP_WAIT_POLICY",
+                                            "OMP_WAIT_POLICY=PASSIVE\n"},
+        {"OMP_WAIT_POLICY=active", "OMP_WAIT_POLICY=active\n"}}) {
+    const ToolRun run = RunTool(PINA_BENCH_BINARY,
+                                dir,
+                                "--scenarios_dir=scenarios --output=wait/t.md "
+                                "--num_samples=1000 --max_frames=1",
+                                environment);
+    ASSERT_EQ(run.exit_status, 0) << run.err;
+    const std::string log =
+        ReadFileToString(JoinPath(dir, "wait/pina_bench.log"));
+    EXPECT_EQ(log.rfind(expected, 0), 0u) << environment << ": " << log;
+  }
+
   // No scenarios / an avatar folder without meshes: one-line errors.
   CreateDirectories(JoinPath(dir, "empty"));
   ExpectOneErrorLineStartingWith(

@@ -18,9 +18,15 @@ ToolRun RunTool(const std::string& binary,
                 const std::string& environment) {
   const std::string out_path = JoinPath(cwd, "stdout.txt");
   const std::string err_path = JoinPath(cwd, "stderr.txt");
-  const std::string command = "cd '" + cwd + "' && " + environment + " '" +
-                              binary + "' " + arguments + " >'" + out_path +
-                              "' 2>'" + err_path + "'";
+  // Without OMP_WAIT_POLICY a tool re-executes itself once to set it
+  // (util/tool_main.h), which costs a second start-up (0.15-0.3 s) per run.
+  const std::string wait_policy =
+      environment.find("OMP_WAIT_POLICY") == std::string::npos
+          ? "OMP_WAIT_POLICY=PASSIVE "
+          : "";
+  const std::string command = "cd '" + cwd + "' && " + wait_policy +
+                              environment + " '" + binary + "' " + arguments +
+                              " >'" + out_path + "' 2>'" + err_path + "'";
   const int status = std::system(command.c_str());
   ToolRun result;
   result.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

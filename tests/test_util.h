@@ -47,7 +47,9 @@ struct ToolRun {
 
 // Runs `binary` with `arguments` (one shell-quoted string) from the folder
 // `cwd`, capturing stdout and stderr through files in `cwd`. `environment`
-// (e.g. "OMP_NUM_THREADS=1") prefixes the command.
+// (e.g. "OMP_NUM_THREADS=1") prefixes the command, after
+// OMP_WAIT_POLICY=PASSIVE unless it names OMP_WAIT_POLICY itself (e.g.
+// "env -u OMP_WAIT_POLICY", to test a tool's own choice).
 ToolRun RunTool(const std::string& binary,
                 const std::string& cwd,
                 const std::string& arguments,

@@ -2,9 +2,11 @@
 
 #include <gflags/gflags.h>
 #include <glog/logging.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <filesystem>
 #include <map>
@@ -131,6 +133,24 @@ std::string DisplayPath(const std::string& filename) {
   return std::filesystem::path(filename).filename().string();
 }
 
+// OpenMP's threads (ParallelFor, util/parallel.h, and Eigen's products)
+// busy-wait between parallel regions by default (libgomp spins ~300,000 times
+// first), which takes the cores of any other process running at the same
+// time: two fits on two cores slowed each other down many times over
+// (BENCHMARKS.md, "Thread waiting"). libgomp reads OMP_WAIT_POLICY only once,
+// when it is loaded (before main), so setting it here would change nothing in
+// this process: a tool whose environment does not set it re-executes itself
+// once with OMP_WAIT_POLICY=PASSIVE, and its threads then sleep while they
+// wait. A user's own OMP_WAIT_POLICY (e.g. ACTIVE on a dedicated machine) is
+// kept as it is.
+void UsePassiveOpenMpWaiting(char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr) return;
+  if (setenv("OMP_WAIT_POLICY", "PASSIVE", 1) != 0) return;
+  execv("/proc/self/exe", argv);
+  // Only reached when the exec failed: run on with libgomp's default.
+  unsetenv("OMP_WAIT_POLICY");
+}
+
 bool HelpFlagSet(const char* name) {
   std::string value;
   return gflags::GetCommandLineOption(name, &value) && value == "true";
@@ -179,6 +199,7 @@ int RunToolWithHelp(int argc,
                     const std::string& usage,
                     const std::vector<std::string>* shared_flags,
                     const std::function<int()>& body) {
+  UsePassiveOpenMpWaiting(argv);
   google::InitGoogleLogging(argv[0]);
   FLAGS_logtostderr = true;
   gflags::SetUsageMessage(usage);
@@ -244,6 +265,9 @@ class FileLogSink : public google::LogSink {
             size_t message_len) override {
     const std::string text =
         ToString(severity, base_filename, line, time, message, message_len);
+    WriteLine(text);
+  }
+  void WriteLine(const std::string& text) {
     std::fprintf(file_, "%s\n", text.c_str());
     std::fflush(file_);
   }
@@ -261,6 +285,13 @@ void LogToFile(const std::string& log_path) {
   }
   sink = new FileLogSink(log_path);
   google::AddLogSink(sink);
+  // In the file only (stderr carries nothing but the one error line on bad
+  // input): how this run's OpenMP threads waited.
+  const char* wait_policy = std::getenv("OMP_WAIT_POLICY");
+  sink->WriteLine(StrCat("OMP_WAIT_POLICY=",
+                         wait_policy != nullptr
+                             ? wait_policy
+                             : "(unset: libgomp's default, busy waiting)"));
 }
 
 }  // namespace pina

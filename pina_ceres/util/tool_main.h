@@ -11,6 +11,11 @@
 namespace pina {
 
 // Parses flags (including --flagfile), initialises logging and runs `body`.
+// First, unless the environment sets OMP_WAIT_POLICY, the tool re-executes
+// itself once with OMP_WAIT_POLICY=PASSIVE, so that its OpenMP threads sleep
+// instead of spinning between parallel regions and leave the cores to other
+// processes (libgomp reads the variable only when it is loaded; see the .cc
+// file).
 // Returns the process exit status: 0 on success (and after --help), 1 on
 // InputError or any std::exception.
 //
@@ -42,7 +47,7 @@ std::string ToolHelp(const std::string& program,
                      const std::vector<std::string>* shared_flags = nullptr);
 
 // Starts writing a log file next to the outputs (called by tools once the
-// output folder is known).
+// output folder is known); its first line records OMP_WAIT_POLICY.
 void LogToFile(const std::string& log_path);
 
 }  // namespace pina
