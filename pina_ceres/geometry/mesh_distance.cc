@@ -1,5 +1,7 @@
 // MeshDistanceField: BVH construction and traversal (vectorised box and
-// triangle distances, Morton-ordered batches), pseudo-normals, winding numbers.
+// triangle distances, batches in Morton order), pseudo-normals, winding
+// numbers. One triangle's exact closest point is in triangle.cc, the Morton
+// order in morton_order.cc.
 #include "pina_ceres/geometry/mesh_distance.h"
 
 #include <glog/logging.h>
@@ -10,6 +12,7 @@
 #include <cmath>
 #include <utility>
 
+#include "pina_ceres/geometry/morton_order.h"
 #include "pina_ceres/geometry/triangle.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/parallel.h"
@@ -36,47 +39,6 @@ typedef float Float8 __attribute__((vector_size(32), aligned(32)));
 typedef int32_t Int8 __attribute__((vector_size(32), aligned(32)));
 typedef float Float4 __attribute__((vector_size(16), aligned(16)));
 typedef int32_t Int4 __attribute__((vector_size(16), aligned(16)));
-
-Eigen::Vector3d ClosestPointOnSegment(const Eigen::Vector3d& query,
-                                      const Eigen::Vector3d& a,
-                                      const Eigen::Vector3d& b) {
-  const Eigen::Vector3d ab = b - a;
-  const double length2 = ab.squaredNorm();
-  if (length2 <= 0) return a;
-  const double t = std::clamp((query - a).dot(ab) / length2, 0.0, 1.0);
-  return a + t * ab;
-}
-
-// Spreads the low 10 bits of x to every third bit.
-uint32_t SpreadBits10(uint32_t x) {
-  x &= 0x3ff;
-  x = (x | (x << 16)) & 0x030000ff;
-  x = (x | (x << 8)) & 0x0300f00f;
-  x = (x | (x << 4)) & 0x030c30c3;
-  x = (x | (x << 2)) & 0x09249249;
-  return x;
-}
-
-// Sorts keys by their bits 32..61 (a 30-bit Morton code above a 32-bit index):
-// three counting-sort passes of 10 bits, O(n), stable.
-void RadixSortMortonKeys(std::vector<uint64_t>* keys) {
-  std::vector<uint64_t> buffer(keys->size());
-  std::vector<uint32_t> offsets(1024);
-  for (int pass = 0; pass < 3; ++pass) {
-    const int shift = 32 + 10 * pass;
-    std::fill(offsets.begin(), offsets.end(), 0);
-    for (const uint64_t key : *keys) ++offsets[(key >> shift) & 1023];
-    uint32_t sum = 0;
-    for (uint32_t& offset : offsets) {
-      const uint32_t count = offset;
-      offset = sum;
-      sum += count;
-    }
-    for (const uint64_t key : *keys)
-      buffer[offsets[(key >> shift) & 1023]++] = key;
-    keys->swap(buffer);
-  }
-}
 
 inline Float8 Clamp01(Float8 x) {
   const Float8 zero = {}, one = zero + 1.0f;
@@ -182,76 +144,6 @@ struct MeshDistanceField::BuildNode {
     return d.x() * d.y() + d.y() * d.z() + d.z() * d.x();
   }
 };
-
-Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& query,
-                                       const Eigen::Vector3d& a,
-                                       const Eigen::Vector3d& b,
-                                       const Eigen::Vector3d& c,
-                                       TriangleFeature* feature) {
-  TriangleFeature unused;
-  if (feature == nullptr) feature = &unused;
-  const Eigen::Vector3d ab = b - a;
-  const Eigen::Vector3d ac = c - a;
-  const Eigen::Vector3d ap = query - a;
-  const double d1 = ab.dot(ap);
-  const double d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) {
-    *feature = TriangleFeature::kVertex0;
-    return a;
-  }
-  const Eigen::Vector3d bp = query - b;
-  const double d3 = ab.dot(bp);
-  const double d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) {
-    *feature = TriangleFeature::kVertex1;
-    return b;
-  }
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-    *feature = TriangleFeature::kEdge01;
-    return a + (d1 / (d1 - d3)) * ab;
-  }
-  const Eigen::Vector3d cp = query - c;
-  const double d5 = ab.dot(cp);
-  const double d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) {
-    *feature = TriangleFeature::kVertex2;
-    return c;
-  }
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-    *feature = TriangleFeature::kEdge20;
-    return a + (d2 / (d2 - d6)) * ac;
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) {
-    *feature = TriangleFeature::kEdge12;
-    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
-  }
-  const double sum = va + vb + vc;
-  if (!(sum > 0)) {
-    // Degenerate (collinear or coincident corners): the closest point is on
-    // an edge.
-    const Eigen::Vector3d candidates[3] = {ClosestPointOnSegment(query, a, b),
-                                           ClosestPointOnSegment(query, b, c),
-                                           ClosestPointOnSegment(query, c, a)};
-    const TriangleFeature edges[3] = {TriangleFeature::kEdge01,
-                                      TriangleFeature::kEdge12,
-                                      TriangleFeature::kEdge20};
-    int best = 0;
-    for (int k = 1; k < 3; ++k) {
-      if ((candidates[k] - query).squaredNorm() <
-          (candidates[best] - query).squaredNorm()) {
-        best = k;
-      }
-    }
-    *feature = edges[best];
-    return candidates[best];
-  }
-  *feature = TriangleFeature::kFace;
-  const double inverse = 1.0 / sum;
-  return a + ab * (vb * inverse) + ac * (vc * inverse);
-}
 
 MeshDistanceField::MeshDistanceField(const TriangleMesh& mesh)
     : vertices_(mesh.vertices), faces_(mesh.faces) {
@@ -996,37 +888,13 @@ void MeshDistanceField::SignedDistances(
     return;
   }
 
-  // Morton order on a 1024^3 grid over the queries' bounding box (cubic cells).
-  Eigen::Vector3d lo =
-      Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d hi = -lo;
-  for (const Eigen::Vector3d& q : queries) {
-    if (!q.allFinite()) continue;
-    lo = lo.cwiseMin(q);
-    hi = hi.cwiseMax(q);
-  }
-  const double extent = (hi - lo).maxCoeff();
-  const double scale = extent > 0 ? 1023.0 / extent : 0.0;
-  std::vector<uint64_t> keys(n);
-  ParallelFor(0, n, [&](int64_t i) {
-    uint32_t code = 0;
-    for (int axis = 0; axis < 3; ++axis) {
-      // NaN for non-finite coordinates, which go to cell 0.
-      const double cell = (queries[i][axis] - lo[axis]) * scale;
-      const uint32_t c =
-          cell > 0 ? static_cast<uint32_t>(std::min(cell, 1023.0)) : 0;
-      code |= SpreadBits10(c) << axis;
-    }
-    keys[i] = (static_cast<uint64_t>(code) << 32) | static_cast<uint64_t>(i);
-  });
-  RadixSortMortonKeys(&keys);
-
-  // Gathered into Morton order first: the gathering loads are independent (the
-  // memory system overlaps their cache misses), unlike loads inside the query
-  // loop.
+  // Gathered into Morton order first (neighbouring queries share most of
+  // their search), and before the query loop: the gathering loads are
+  // independent (the memory system overlaps their cache misses), unlike loads
+  // inside the query loop.
+  const std::vector<uint32_t> order = MortonOrder(queries);
   std::vector<Eigen::Vector3d> sorted(n);
-  ParallelFor(
-      0, n, [&](int64_t j) { sorted[j] = queries[keys[j] & 0xffffffffu]; });
+  ParallelFor(0, n, [&](int64_t j) { sorted[j] = queries[order[j]]; });
   std::vector<double> sorted_sdf(n);
   std::vector<Eigen::Vector3d> sorted_gradients(gradients != nullptr ? n : 0);
 
@@ -1056,7 +924,7 @@ void MeshDistanceField::SignedDistances(
     }
   });
   ParallelFor(0, n, [&](int64_t j) {
-    const int64_t i = static_cast<int64_t>(keys[j] & 0xffffffffu);
+    const int64_t i = order[j];
     (*sdf)[i] = sorted_sdf[j];
     if (gradients != nullptr) (*gradients)[i] = sorted_gradients[j];
   });

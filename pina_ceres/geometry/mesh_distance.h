@@ -9,31 +9,10 @@
 #include <limits>
 #include <vector>
 
+#include "pina_ceres/geometry/triangle.h"  // TriangleFeature, ClosestPointOnTriangle.
 #include "pina_ceres/geometry/triangle_mesh.h"
 
 namespace pina {
-
-// Which part of a triangle a closest point lies on (vertices and edges named by
-// the triangle's corners 0, 1, 2 in face order).
-enum class TriangleFeature : int8_t {
-  kFace,
-  kVertex0,
-  kVertex1,
-  kVertex2,
-  kEdge01,
-  kEdge12,
-  kEdge20,
-};
-
-// Closest point to `query` on the triangle (a, b, c) (Ericson, Real-Time
-// Collision Detection 5.1.5: Voronoi regions of the corners and edges, then the
-// interior). Degenerate triangles (zero area) fall back to the closest point on
-// their edges.
-Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& query,
-                                       const Eigen::Vector3d& a,
-                                       const Eigen::Vector3d& b,
-                                       const Eigen::Vector3d& c,
-                                       TriangleFeature* feature = nullptr);
 
 // Distance queries against a fixed triangle mesh. Construction builds a BVH
 // (object median splits on the longest centroid axis, collapsed into 4-wide

@@ -1,17 +1,84 @@
-// One triangle's geometry against closed forms: the solid angle of an octant
-// and its sign; barycentric coordinates that rebuild the point, project points
-// off the plane, clamp points outside, and survive tiny and degenerate
-// triangles.
+// One triangle's geometry against closed forms and brute force: the closest
+// point in every Voronoi region and against a dense grid; the solid angle of
+// an octant and its sign; barycentric coordinates that rebuild the point,
+// project points off the plane, clamp points outside, and survive tiny and
+// degenerate triangles.
 #include "pina_ceres/geometry/triangle.h"
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <limits>
+#include <random>
 
 namespace pina {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+
+TEST(ClosestPointOnTriangle, Regions) {
+  const Eigen::Vector3d a(0, 0, 0), b(2, 0, 0), c(0, 2, 0);
+  TriangleFeature feature;
+  EXPECT_EQ(
+      ClosestPointOnTriangle(Eigen::Vector3d(0.5, 0.5, 3), a, b, c, &feature),
+      Eigen::Vector3d(0.5, 0.5, 0));
+  EXPECT_EQ(feature, TriangleFeature::kFace);
+  EXPECT_EQ(
+      ClosestPointOnTriangle(Eigen::Vector3d(-1, -1, 1), a, b, c, &feature), a);
+  EXPECT_EQ(feature, TriangleFeature::kVertex0);
+  EXPECT_EQ(
+      ClosestPointOnTriangle(Eigen::Vector3d(3, -0.5, 0), a, b, c, &feature),
+      b);
+  EXPECT_EQ(feature, TriangleFeature::kVertex1);
+  EXPECT_EQ(
+      ClosestPointOnTriangle(Eigen::Vector3d(-0.1, 5, 0), a, b, c, &feature),
+      c);
+  EXPECT_EQ(feature, TriangleFeature::kVertex2);
+  EXPECT_EQ(
+      ClosestPointOnTriangle(Eigen::Vector3d(1, -1, 1), a, b, c, &feature),
+      Eigen::Vector3d(1, 0, 0));
+  EXPECT_EQ(feature, TriangleFeature::kEdge01);
+  EXPECT_TRUE(
+      ClosestPointOnTriangle(Eigen::Vector3d(2, 2, -1), a, b, c, &feature)
+          .isApprox(Eigen::Vector3d(1, 1, 0), 1e-15));
+  EXPECT_EQ(feature, TriangleFeature::kEdge12);
+  EXPECT_EQ(
+      ClosestPointOnTriangle(Eigen::Vector3d(-1, 1.5, 0), a, b, c, &feature),
+      Eigen::Vector3d(0, 1.5, 0));
+  EXPECT_EQ(feature, TriangleFeature::kEdge20);
+  // Degenerate triangles fall back to their edges.
+  const Eigen::Vector3d p = ClosestPointOnTriangle(Eigen::Vector3d(1, 1, 0),
+                                                   a,
+                                                   Eigen::Vector3d(2, 0, 0),
+                                                   Eigen::Vector3d(4, 0, 0));
+  EXPECT_TRUE(p.isApprox(Eigen::Vector3d(1, 0, 0)));
+  EXPECT_EQ(ClosestPointOnTriangle(Eigen::Vector3d(1, 1, 1), a, a, a), a);
+}
+
+TEST(ClosestPointOnTriangle, MatchesDenseSearch) {
+  // Compare with a fine barycentric grid: the exact closest point is never
+  // farther.
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> uniform(-1, 1);
+  for (int trial = 0; trial < 50; ++trial) {
+    const Eigen::Vector3d a(uniform(rng), uniform(rng), uniform(rng));
+    const Eigen::Vector3d b(uniform(rng), uniform(rng), uniform(rng));
+    const Eigen::Vector3d c(uniform(rng), uniform(rng), uniform(rng));
+    const Eigen::Vector3d q(
+        2 * uniform(rng), 2 * uniform(rng), 2 * uniform(rng));
+    const double exact = (ClosestPointOnTriangle(q, a, b, c) - q).norm();
+    double grid = std::numeric_limits<double>::infinity();
+    constexpr int kSteps = 200;
+    for (int i = 0; i <= kSteps; ++i) {
+      for (int j = 0; i + j <= kSteps; ++j) {
+        const double u = double(i) / kSteps, v = double(j) / kSteps;
+        grid = std::min(grid, ((1 - u - v) * a + u * b + v * c - q).norm());
+      }
+    }
+    EXPECT_LE(exact, grid + 1e-12);
+    EXPECT_GE(exact, grid - 0.02);  // Grid spacing bound (edge lengths < 3.5).
+  }
+}
 
 TEST(TriangleSolidAngle, OctantOfTheUnitSphereIsAnEighth) {
   // The flat triangle through (1,0,0), (0,1,0), (0,0,1) subtends one octant
