@@ -103,6 +103,24 @@ TriangleMesh MeshOf(const BodyModel& body,
   return mesh;
 }
 
+// The next frame's start from the last two: the root, its translation and
+// the joints `observed` in the last frame continue at their velocity; hidden
+// joints stay where they were (extrapolating them would let them drift a
+// little further every frame while nothing corrects them).
+FramePose Extrapolate(const FramePose& last,
+                      const FramePose& before,
+                      const std::array<bool, kNumJoints>& observed) {
+  FramePose predicted = last;
+  predicted.translation += last.translation - before.translation;
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (j == 0 || observed[j]) {
+      predicted.pose.segment<3>(3 * j) +=
+          last.pose.segment<3>(3 * j) - before.pose.segment<3>(3 * j);
+    }
+  }
+  return predicted;
+}
+
 double Seconds(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
       .count();
@@ -646,7 +664,8 @@ std::vector<std::pair<FramePose, double>> BodyFitter::AutomaticStartCandidates(
 double BodyFitter::FitRms(const FrameObservation& frame,
                           const FramePose& pose,
                           const BetasVector& betas,
-                          double* near_fraction) const {
+                          double* near_fraction,
+                          double* capped_rms) const {
   if (!frame.usable()) return std::numeric_limits<double>::infinity();
   BodyState state;
   ComputeBodyState(fit_model_,
@@ -667,6 +686,7 @@ double BodyFitter::FitRms(const FrameObservation& frame,
   const double near_distance =
       options_.clothing_margin > 0 ? options_.clothing_margin : 0.03;
   int near = 0;
+  double capped_sum = 0;
   for (const Eigen::Vector3d& p : frame.points) {
     const double signed_distance = field.SignedDistance(p);
     near += std::abs(signed_distance) <= near_distance;
@@ -674,6 +694,14 @@ double BodyFitter::FitRms(const FrameObservation& frame,
                          ? -signed_distance
                          : std::min(signed_distance, outside_limit);
     squared.push_back(d * d);
+    // Every point, each capped: a limb the body misses (raised arms) costs
+    // the cap per point instead of being trimmed as flying pixels.
+    const double capped = std::min(signed_distance < 0 ? 0.1 : near_distance,
+                                   std::abs(signed_distance));
+    capped_sum += capped * capped;
+  }
+  if (capped_rms != nullptr) {
+    *capped_rms = std::sqrt(capped_sum / frame.points.size());
   }
   const size_t count = std::max<size_t>(
       1,
@@ -694,7 +722,9 @@ FrameAssessment BodyFitter::Assess(const FrameObservation& frame,
                                    const BetasVector& betas) const {
   FrameAssessment assessment;
   if (!frame.usable()) return assessment;
-  assessment.fit_rms = FitRms(frame, pose, betas, &assessment.near_fraction);
+  double capped_rms = 0;
+  assessment.fit_rms =
+      FitRms(frame, pose, betas, &assessment.near_fraction, &capped_rms);
   BodyState state;
   ComputeBodyState(fit_model_,
                    pose.pose.data(),
@@ -710,7 +740,7 @@ FrameAssessment BodyFitter::Assess(const FrameObservation& frame,
     assessment.evidence.visible = mesh.num_vertices();
     assessment.evidence.explained = mesh.num_vertices();
     assessment.valid = assessment.fit_rms <= options_.max_fit_rms;
-    assessment.score = assessment.fit_rms;
+    assessment.score = capped_rms;
   } else {
     mesh.ComputeVertexNormals();
     const VisibleVertices visible =
@@ -740,7 +770,7 @@ FrameAssessment BodyFitter::Assess(const FrameObservation& frame,
         counts.explained_fraction() >= options_.min_explained_fraction &&
         assessment.near_fraction >= options_.min_near_fraction;
     // A tenth of the body in front costs 5 mm, half of it unexplained 1 cm.
-    assessment.score = assessment.fit_rms + 0.05 * counts.in_front_fraction() +
+    assessment.score = capped_rms + 0.05 * counts.in_front_fraction() +
                        0.02 * (1 - counts.explained_fraction());
   }
   const std::array<double, kNumJoints> seen_fraction = SeenFractions(seen);
@@ -852,9 +882,11 @@ std::pair<FramePose, FrameAssessment> BodyFitter::Track(
 bool BodyFitter::Recover(const FrameObservation& frame,
                          const FramePose& tracked,
                          const BetasVector& betas,
+                         bool with_automatic_start,
                          std::pair<FramePose, FrameAssessment>* current) const {
   // Starts at the tracked placement: the natural pose and the library.
   std::vector<FramePose> starts;
+  std::vector<std::string> labels = {"the natural pose"};
   FramePose natural = tracked;
   natural.pose.tail<kNumBodyPoseParameters>() =
       NaturalPose().tail<kNumBodyPoseParameters>();
@@ -865,6 +897,7 @@ bool BodyFitter::Recover(const FrameObservation& frame,
       start.pose.tail<kNumBodyPoseParameters>() =
           library.pose.tail<kNumBodyPoseParameters>();
       starts.push_back(start);
+      labels.push_back("library pose " + library.name);
     }
   }
   std::vector<std::pair<FramePose, double>> candidates(starts.size());
@@ -883,25 +916,26 @@ bool BodyFitter::Recover(const FrameObservation& frame,
     candidates[s] = {pose, Assess(frame, pose, betas).score};
   });
   // And the automatic start (all orientations) with the natural pose.
-  const std::vector<std::pair<FramePose, double>> automatic =
-      AutomaticStartCandidates(frame, NaturalPose(), betas);
-  candidates.push_back(automatic.front());
+  if (with_automatic_start) {
+    candidates.push_back(
+        AutomaticStartCandidates(frame, NaturalPose(), betas).front());
+    labels.push_back("the automatic start");
+  }
   const auto best = std::min_element(
       candidates.begin(), candidates.end(), [](const auto& a, const auto& b) {
         return a.second < b.second;
       });
+  for (size_t s = 0; s < candidates.size(); ++s) {
+    VLOG(1) << frame.name << ": recovery candidate " << labels[s] << ", score "
+            << 1e3 * candidates[s].second << " mm";
+  }
   BetasVector scratch = betas;
   std::pair<FramePose, FrameAssessment> recovered =
       Track(frame, best->first, false, &scratch);
   if (options_.verbose) {
     LOG(INFO) << frame.name << ": recovery from "
-              << (best - candidates.begin() == 0 ? std::string("natural pose")
-                  : best - candidates.begin() <=
-                          static_cast<int>(PoseLibrary().size())
-                      ? "library pose " +
-                            PoseLibrary()[best - candidates.begin() - 1].name
-                      : std::string("automatic start"))
-              << ": score " << 1e3 * current->second.score << " -> "
+              << labels[best - candidates.begin()] << ": score "
+              << 1e3 * current->second.score << " -> "
               << 1e3 * recovered.second.score << " mm";
   }
   if (recovered.second.score < current->second.score) {
@@ -976,7 +1010,14 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
   } else {
     const std::vector<std::pair<FramePose, double>> candidates =
         AutomaticStartCandidates(frames[f0], NaturalPose(), betas);
-    first_starts.push_back(candidates[0].first);
+    // The library's poses at the best orientation and placement (a person
+    // may start in a squat or with raised arms).
+    std::pair<FramePose, FrameAssessment> best = {
+        candidates[0].first, Assess(frames[f0], candidates[0].first, betas)};
+    if (options_.use_pose_library) {
+      Recover(frames[f0], candidates[0].first, betas, false, &best);
+    }
+    first_starts.push_back(best.first);
     if (options_.front_back_frames > 0) {
       for (size_t c = 1; c < candidates.size(); ++c) {
         if (candidates[c].second >
@@ -996,56 +1037,56 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
   }
   // Tracks usable frames [0, end) forward from `first`; returns the summed
   // score.
-  const auto forward =
-      [&](const FramePose& first, int end, BetasVector* track_betas) {
-        double score_sum = 0;
-        double rms_sum = 0;
-        int last_good = -1;
-        for (int u = 0; u < end; ++u) {
-          const auto frame_start = std::chrono::steady_clock::now();
-          const int f = usable[u];
-          FramePose predicted = first;
-          if (u > 0) {
-            const int from = usable[last_good >= 0 ? last_good : u - 1];
-            predicted = poses[from];
-            if (last_good == u - 1 && u >= 2 && assessed[usable[u - 2]].valid) {
-              predicted.pose +=
-                  poses[usable[u - 1]].pose - poses[usable[u - 2]].pose;
-              predicted.translation += poses[usable[u - 1]].translation -
-                                       poses[usable[u - 2]].translation;
-            }
-          }
-          std::pair<FramePose, FrameAssessment> tracked =
-              Track(frames[f], predicted, false, track_betas);
-          if (u == 0 && options_.fit_shape) {
-            tracked = Track(frames[f], tracked.first, true, track_betas);
-          }
-          const double reinit_rms =
-              u == 0 ? std::numeric_limits<double>::infinity()
-                     : std::max(options_.reinit_min_rms,
-                                options_.reinit_factor * rms_sum / u);
-          if (u > 0 &&
-              (!tracked.second.valid || tracked.second.fit_rms > reinit_rms)) {
-            if (options_.verbose) {
-              LOG(INFO) << frames[f].name << ": tracking poor (fit rms "
-                        << 1e3 * tracked.second.fit_rms << " mm, limit "
-                        << 1e3 * reinit_rms << " mm"
-                        << (tracked.second.valid ? "" : ", invalid")
-                        << "), recovering";
-            }
-            if (Recover(frames[f], tracked.first, *track_betas, &tracked)) {
-              ++result.num_recovered;
-            }
-          }
-          poses[f] = tracked.first;
-          assessed[f] = tracked.second;
-          rms_sum += assessed[f].fit_rms;
-          score_sum += assessed[f].score;
-          if (assessed[f].valid) last_good = u;
-          progress(u, "tracking", Seconds(frame_start));
+  const auto forward = [&](const FramePose& first,
+                           int end,
+                           BetasVector* track_betas) {
+    double score_sum = 0;
+    double rms_sum = 0;
+    int last_good = -1;
+    for (int u = 0; u < end; ++u) {
+      const auto frame_start = std::chrono::steady_clock::now();
+      const int f = usable[u];
+      FramePose predicted = first;
+      if (u > 0) {
+        const int from = usable[last_good >= 0 ? last_good : u - 1];
+        predicted = poses[from];
+        if (last_good == u - 1 && u >= 2 && assessed[usable[u - 2]].valid) {
+          predicted = Extrapolate(poses[usable[u - 1]],
+                                  poses[usable[u - 2]],
+                                  assessed[usable[u - 1]].observed);
         }
-        return score_sum;
-      };
+      }
+      std::pair<FramePose, FrameAssessment> tracked =
+          Track(frames[f], predicted, false, track_betas);
+      if (u == 0 && options_.fit_shape) {
+        tracked = Track(frames[f], tracked.first, true, track_betas);
+      }
+      const double reinit_rms =
+          u == 0 ? std::numeric_limits<double>::infinity()
+                 : std::max(options_.reinit_min_rms,
+                            options_.reinit_factor * rms_sum / u);
+      if (u > 0 &&
+          (!tracked.second.valid || tracked.second.fit_rms > reinit_rms)) {
+        if (options_.verbose) {
+          LOG(INFO) << frames[f].name << ": tracking poor (fit rms "
+                    << 1e3 * tracked.second.fit_rms << " mm, limit "
+                    << 1e3 * reinit_rms << " mm"
+                    << (tracked.second.valid ? "" : ", invalid")
+                    << "), recovering";
+        }
+        if (Recover(frames[f], tracked.first, *track_betas, true, &tracked)) {
+          ++result.num_recovered;
+        }
+      }
+      poses[f] = tracked.first;
+      assessed[f] = tracked.second;
+      rms_sum += assessed[f].fit_rms;
+      score_sum += assessed[f].score;
+      if (assessed[f].valid) last_good = u;
+      progress(u, "tracking", Seconds(frame_start));
+    }
+    return score_sum;
+  };
   const int front_back_end = std::min(num_usable, options_.front_back_frames);
   if (first_starts.size() > 1 && front_back_end > 1) {
     BetasVector betas_a = betas, betas_b = betas;
@@ -1087,9 +1128,8 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
       if (!assessed[next].valid) continue;
       FramePose predicted = poses[next];
       if (u + 2 < num_usable && assessed[usable[u + 2]].valid) {
-        predicted.pose += poses[next].pose - poses[usable[u + 2]].pose;
-        predicted.translation +=
-            poses[next].translation - poses[usable[u + 2]].translation;
+        predicted = Extrapolate(
+            poses[next], poses[usable[u + 2]], assessed[next].observed);
       }
       BetasVector scratch = betas;
       const std::pair<FramePose, FrameAssessment> backward =

@@ -186,9 +186,9 @@ struct FrameAssessment {
   // joint whose subtree shows less than occluded_visible_fraction is not.
   std::array<bool, kNumJoints> observed{};
   bool valid = false;
-  // Lower is better; compares candidate poses of one frame: the fit error
-  // plus penalties for body in front of the observation and for little of
-  // the body explained.
+  // Lower is better; compares candidate poses of one frame: the capped RMS
+  // over all points (FitRms) plus 0.05 m x the fraction of the visible body
+  // in front of the observation and 0.02 m x the fraction not explained.
   double score = std::numeric_limits<double>::infinity();
 };
 
@@ -268,11 +268,14 @@ class BodyFitter {
   // distances outside the body capped at clothing_margin when clothing_aware
   // (loose clothing).
   // `near_fraction` (may be null): the fraction of the points within
-  // clothing_margin of the surface.
+  // clothing_margin of the surface; `capped_rms` (may be null): the RMS over
+  // all points of the distance capped at clothing_margin outside the body and
+  // 10 cm inside (FrameAssessment::score's data part).
   double FitRms(const FrameObservation& frame,
                 const FramePose& pose,
                 const BetasVector& betas,
-                double* near_fraction = nullptr) const;
+                double* near_fraction = nullptr,
+                double* capped_rms = nullptr) const;
   // The occluded-joint hold weights FitFrame gives `frame`'s joints at
   // `pose` and `betas` (per joint; BodyFitOptions::occluded_hold_weight),
   // decided by the same visibility render as the fit (for tests and
@@ -313,11 +316,12 @@ class BodyFitter {
                                               bool fit_shape,
                                               BetasVector* betas) const;
   // Short fits from the natural pose and the pose library at `tracked`'s
-  // placement and from the automatic start; the best fitted fully. Returns
-  // it when it scores better than `current`.
+  // placement (and, with_automatic_start, from the automatic start); the
+  // best fitted fully. Replaces `current` when it scores better.
   bool Recover(const FrameObservation& frame,
                const FramePose& tracked,
                const BetasVector& betas,
+               bool with_automatic_start,
                std::pair<FramePose, FrameAssessment>* current) const;
   int Threads(int requested) const;
 
