@@ -85,6 +85,18 @@ TEST(InitTool, WritesPosesAndMeshesCloseToTheTruth) {
   EXPECT_EQ(arrays.at("valid").values, std::vector<double>({1.0, 1.0}));
   ASSERT_EQ(arrays.count("fit_rms"), 1u);
   EXPECT_LT(arrays.at("fit_rms").values[1], 0.01);
+  // Every joint of a whole body facing the camera is observed but the hands
+  // and feet may not be; the pelvis and the spine always are.
+  ASSERT_EQ(arrays.count("observed"), 1u);
+  EXPECT_EQ(arrays.at("observed").shape, std::vector<int64_t>({2, 24}));
+  for (int f = 0; f < 2; ++f) {
+    for (int j : {0, 3, 6, 9, 12}) {
+      EXPECT_EQ(arrays.at("observed").values[f * 24 + j], 1.0) << j;
+    }
+  }
+  // The personal body: a complete body model of the same mesh.
+  const BodyModel personal = ReadBodyModel(JoinPath(out, "body.npz"));
+  EXPECT_EQ(personal.num_vertices(), Body().num_vertices());
 
   const PoseSequence truth = ReadPoseSequence(JoinPath(seq, "gt_poses.npz"));
   for (int f = 0; f < 2; ++f) {
@@ -106,16 +118,32 @@ TEST(InitTool, WritesPosesAndMeshesCloseToTheTruth) {
             std::string::npos);
 }
 
-TEST(InitTool, FrameWithoutPointsFailsWithOneLine) {
+// A frame without person points (all-zero depth) is skipped with a warning
+// and marked invalid; the others are fitted. With every frame empty nothing
+// is usable: one line, no output.
+TEST(InitTool, SkipsAFrameWithoutPointsAndFailsWhenNoneIsLeft) {
   const std::string root = MakeTestDir();
   const std::string seq = MakeSequence(root);
   WriteDepthPng(JoinPath(seq, "depth/000001.png"), Image<uint16_t>(160, 144));
   const ToolRun result =
       RunInit(root, "--flagfile=seq/seq.flags --output_dir=out");
-  ExpectOneLineErrorAndNoOutput(result, JoinPath(root, "out"), "000001.png");
+  ASSERT_EQ(result.exit_status, 0) << result.err;
+  EXPECT_NE(result.err.find("000001.png"), std::string::npos) << result.err;
+  EXPECT_NE(result.out.find("skipped frame 1"), std::string::npos)
+      << result.out;
+  const NpzArchive arrays = ReadNpz(JoinPath(root, "out/init_poses.npz"));
+  EXPECT_EQ(arrays.at("valid").values, std::vector<double>({1.0, 0.0}));
+
+  WriteDepthPng(JoinPath(seq, "depth/000000.png"), Image<uint16_t>(160, 144));
+  ExpectOneLineErrorAndNoOutput(
+      RunInit(root, "--flagfile=seq/seq.flags --output_dir=out2"),
+      JoinPath(root, "out2"),
+      "has person points");
 }
 
-TEST(InitTool, BadKeypointFilesFailWithOneLine) {
+// A keypoint file of the wrong length or a missing one: a warning naming
+// the file, and that frame is fitted without keypoints.
+TEST(InitTool, BadKeypointFilesAreReportedAndTheFramesFittedWithoutThem) {
   const std::string root = MakeTestDir();
   MakeSequence(root);
   const std::string keypoints = JoinPath(root, "keypoints");
@@ -125,21 +153,23 @@ TEST(InitTool, BadKeypointFilesFailWithOneLine) {
   std::ofstream(JoinPath(keypoints, "000000_keypoints.json"))
       << "{\"version\":1.3,\"people\":[{\"pose_keypoints_2d\":[" << values
       << "]}]}\n";
-  std::ofstream(JoinPath(keypoints, "000001_keypoints.json"))
-      << "{\"version\":1.3,\"people\":[]}\n";
+  const ToolRun result = RunInit(root,
+                                 "--flagfile=seq/seq.flags --output_dir=out "
+                                 "--keypoints_dir=keypoints");
+  ASSERT_EQ(result.exit_status, 0) << result.err;
+  EXPECT_NE(result.err.find("000000_keypoints.json"), std::string::npos)
+      << result.err;
+  EXPECT_NE(result.err.find("000001_keypoints.json"), std::string::npos)
+      << result.err;
+  const NpzArchive arrays = ReadNpz(JoinPath(root, "out/init_poses.npz"));
+  EXPECT_EQ(arrays.at("valid").values, std::vector<double>({1.0, 1.0}));
+  // A missing keypoints folder stays an error.
   ExpectOneLineErrorAndNoOutput(
       RunInit(root,
-              "--flagfile=seq/seq.flags --output_dir=out "
-              "--keypoints_dir=keypoints"),
-      JoinPath(root, "out"),
-      "000000_keypoints.json: pose_keypoints_2d has 74 values but expected 75");
-  fs::remove(JoinPath(keypoints, "000000_keypoints.json"));
-  ExpectOneLineErrorAndNoOutput(
-      RunInit(root,
-              "--flagfile=seq/seq.flags --output_dir=out "
-              "--keypoints_dir=keypoints"),
-      JoinPath(root, "out"),
-      "000000_keypoints.json' does not exist");
+              "--flagfile=seq/seq.flags --output_dir=out2 "
+              "--keypoints_dir=no_such_folder"),
+      JoinPath(root, "out2"),
+      "no_such_folder");
 }
 
 TEST(InitTool, BadCameraPoseFailsWithOneLine) {

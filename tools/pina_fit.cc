@@ -78,6 +78,11 @@ DEFINE_int32(init_max_points,
              1000,
              "Observed points per frame for the body fit when no initial "
              "poses are given.");
+DEFINE_bool(personal_body,
+            true,
+            "When pina_fit fits the initial poses itself: fit the subject's "
+            "personal body (bone lengths, soft tissue; OUT/body.npz) and use "
+            "it as the proxy body.");
 DEFINE_string(keypoints_dir,
               "",
               "OpenPose BODY_25 JSON files for that body fit (optional).");
@@ -117,7 +122,8 @@ int Run() {
   if (!keypoints_dir.empty()) {
     RequireDirectory(keypoints_dir, "keypoints folder");
   }
-  const BodyModel body = LoadBodyModelOrDefault(options.body_model_path);
+  BodyModel body = LoadBodyModelOrDefault(options.body_model_path);
+  std::string body_model_path = options.body_model_path;
   Avatar start_avatar;
   const std::string avatar_path = ResolveFlagPath("avatar");
   if (!avatar_path.empty()) start_avatar = ReadAvatar(avatar_path);
@@ -155,11 +161,36 @@ int Run() {
         sequence, cam_from_world, FLAGS_init_max_points, keypoints_dir);
     const BodyFitter fitter(body, sequence.camera, cam_from_world, {});
     const BodyFitResult fit = fitter.Fit(frames, nullptr, Eigen::VectorXd());
-    WriteInitPoses(JoinPath(options.output_dir, "init_poses.npz"), fit);
     initial_poses = fit.poses;
     use = fit.valid;
+    int num_valid = 0;
+    for (bool valid : fit.valid) num_valid += valid;
+    if (FLAGS_personal_body && num_valid > 0) {
+      // The proxy body of both stages is the subject's own.
+      body_model_path = JoinPath(options.output_dir, "body.npz");
+      body = FitAndWritePersonalBody(
+          body_model_path, body, fit, frames, sequence.camera, cam_from_world);
+      initial_poses.betas.setZero();
+    }
+    WriteInitPoses(JoinPath(options.output_dir, "init_poses.npz"), fit);
+    const std::string unobserved =
+        DescribeUnobservedJoints(fit.observed, fit.valid);
+    if (!unobserved.empty()) {
+      LOG(INFO) << "joints " << unobserved
+                << "; the avatar keeps the proxy body's shape there";
+    }
     LOG(INFO) << "body fit: " << fit.total_seconds << " s; wrote "
               << JoinPath(options.output_dir, "init_poses.npz");
+  } else {
+    const std::vector<std::array<bool, kNumJoints>> observed =
+        ReadInitPosesObserved(sequence);
+    const std::string unobserved =
+        observed.empty() ? std::string()
+                         : DescribeUnobservedJoints(observed, valid_in_file);
+    if (!unobserved.empty()) {
+      LOG(INFO) << "joints " << unobserved << " (" << options.init_poses_path
+                << "); the avatar keeps the proxy body's shape there";
+    }
   }
   // Frames with person points and a valid initial pose (a warning for each
   // one left out).
@@ -179,7 +210,7 @@ int Run() {
   // Stage 1.
   if (avatar_path.empty()) {
     Avatar layout = DefaultAvatarLayout();
-    layout.body_model = options.body_model_path;
+    layout.body_model = body_model_path;
     layout.betas = initial_poses.betas;
     PretrainOptions pretrain_options;
     pretrain_options.time_limit_seconds = FLAGS_pretrain_time;

@@ -13,7 +13,10 @@
 // --last_frame, --frame_stride, --init_poses and --max_points apply to both.
 //
 // writes OUT/init_poses.npz (poses (N, 72), trans (N, 3), betas (B,) as read
-// by ReadPoseSequence, plus valid (N,) uint8 and fit_rms (N,) metres),
+// by ReadPoseSequence, plus valid (N,) uint8, fit_rms (N,) metres and
+// observed (N, 24) uint8: the joints each frame showed), OUT/body.npz (the
+// personal body, --personal_body: a body model for --body_model, to use with
+// betas 0),
 // OUT/meshes/NNNNNN.ply (the posed body of every frame, world coordinates,
 // NNNNNN = the frame index: a depth image's position, a mesh file's number)
 // and OUT/pina_init.log. Every frame is loaded and checked before fitting, so
@@ -73,6 +76,11 @@ DEFINE_double(shape_prior_weight,
               pina::BodyFitOptions().shape_prior_weight,
               "Weight of the shape prior (per unit of beta); lower it (e.g. "
               "0.001) for clean depth of a naked subject.");
+DEFINE_bool(personal_body,
+            true,
+            "Fit a personal body beyond the shape coefficients (bone lengths, "
+            "soft-tissue offsets) to the valid frames and write it to "
+            "OUT/body.npz (a body model for --body_model, with betas 0).");
 DEFINE_bool(use_init_poses,
             true,
             "With --init_poses: start frame 0 from its first pose and shape "
@@ -89,6 +97,7 @@ struct FitInput {
   Eigen::Isometry3d cam_from_world;
   PoseSequence initial_poses;  // Empty without --init_poses.
   std::string description;     // Where the frames come from, for the log.
+  std::string load_summary;    // Frames skipped while loading (may be empty).
 };
 
 FitInput LoadDepthInput(const SequenceOptions& options) {
@@ -102,8 +111,13 @@ FitInput LoadDepthInput(const SequenceOptions& options) {
   if (!keypoints_dir.empty()) {
     RequireDirectory(keypoints_dir, "keypoints folder");
   }
-  input.frames = LoadFrameObservations(
-      sequence, input.cam_from_world, FLAGS_max_points, keypoints_dir);
+  FrameLoadSummary summary;
+  input.frames = LoadFrameObservations(sequence,
+                                       input.cam_from_world,
+                                       FLAGS_max_points,
+                                       keypoints_dir,
+                                       &summary);
+  input.load_summary = summary.ToString();
   for (const SequenceFrame& frame : sequence.frames) {
     input.indices.push_back(frame.index);
   }
@@ -172,6 +186,7 @@ int Run() {
             << input.description << ", body " << body.source << " ("
             << body.num_vertices() << " vertices), " << NumThreads()
             << " threads";
+  if (!input.load_summary.empty()) LOG(INFO) << input.load_summary;
 
   BodyFitOptions fit_options;
   fit_options.max_points = FLAGS_max_points;
@@ -207,23 +222,45 @@ int Run() {
         JoinPath(mesh_dir, FrameFileName(input.indices[f], ".ply")),
         poser.PosedMesh(result.poses.poses[f], result.poses.translations[f]));
   }
+  int num_valid = 0;
+  double rms_sum = 0;
+  for (int f = 0; f < num_frames; ++f) {
+    num_valid += result.valid[f];
+    if (result.valid[f]) rms_sum += result.fit_rms[f];
+  }
+  if (FLAGS_personal_body && num_valid > 0) {
+    FitAndWritePersonalBody(JoinPath(options.output_dir, "body.npz"),
+                            body,
+                            result,
+                            frames,
+                            input.camera,
+                            input.cam_from_world);
+  }
   const std::string poses_path = JoinPath(options.output_dir, "init_poses.npz");
   WriteInitPoses(poses_path, result);
-  int num_valid = 0;
-  for (int f = 0; f < num_frames; ++f) num_valid += result.valid[f];
-
-  double rms_sum = 0;
-  for (double rms : result.fit_rms) rms_sum += rms;
+  const std::string unobserved =
+      DescribeUnobservedJoints(result.observed, result.valid);
+  if (!unobserved.empty()) {
+    LOG(INFO) << "joints " << unobserved;
+    std::printf("joints %s\n", unobserved.c_str());
+  }
   LOG(INFO) << "total: " << num_valid << " of " << num_frames
-            << " frames fitted, mean fit rms " << 1e3 * rms_sum / num_frames
-            << " mm, " << result.total_seconds << " s ("
+            << " frames fitted (" << result.num_skipped << " skipped, "
+            << result.num_recovered << " recovered), mean fit rms "
+            << (num_valid > 0 ? 1e3 * rms_sum / num_valid : 0.0)
+            << " mm over the valid frames, " << result.total_seconds << " s ("
             << (num_frames > 1
                     ? (result.total_seconds - result.first_frame_seconds) /
                           (num_frames - 1)
                     : result.total_seconds)
             << " s per frame after the first); wrote " << poses_path;
   for (int f = 0; f < num_frames; ++f) {
-    if (!result.valid[f]) {
+    if (!frames[f].usable()) {
+      std::printf("skipped frame %d (%s): %s\n",
+                  input.indices[f],
+                  frames[f].name.c_str(),
+                  frames[f].skip_reason.c_str());
+    } else if (!result.valid[f]) {
       std::printf("invalid frame %d (%s): fit rms %.1f mm\n",
                   input.indices[f],
                   frames[f].name.c_str(),

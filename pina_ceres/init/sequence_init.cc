@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "pina_ceres/data/rgbd_frame.h"
+#include "pina_ceres/init/personal_shape.h"
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/io/npz.h"
 #include "pina_ceres/util/error.h"
@@ -308,6 +309,35 @@ void WriteInitPoses(const std::string& path, const BodyFitResult& result) {
     }
   }
   WriteNpz(path, arrays);
+}
+
+BodyModel FitAndWritePersonalBody(const std::string& path,
+                                  const BodyModel& body,
+                                  const BodyFitResult& result,
+                                  const std::vector<FrameObservation>& frames,
+                                  const CameraIntrinsics& camera,
+                                  const Eigen::Isometry3d& cam_from_world) {
+  const int num_frames = result.poses.num_frames();
+  std::vector<FramePose> poses(num_frames);
+  for (int f = 0; f < num_frames; ++f) {
+    poses[f].pose = result.poses.poses[f];
+    poses[f].translation = result.poses.translations[f];
+  }
+  const PersonalShape shape = FitPersonalShape(body,
+                                               result.poses.betas,
+                                               frames,
+                                               poses,
+                                               result.valid,
+                                               camera,
+                                               cam_from_world);
+  const BodyModel personal = PersonalizedBody(body, result.poses.betas, shape);
+  WriteBodyModel(path, personal);
+  LOG(INFO) << "personal body (bone scales and offsets beyond the betas, "
+            << shape.frames_used.size() << " frames, " << shape.seconds
+            << " s): fit rms " << 1e3 * shape.rms_before << " -> "
+            << 1e3 * shape.rms_after << " mm; wrote " << path
+            << " (use it with betas 0)";
+  return personal;
 }
 
 std::string DescribeUnobservedJoints(

@@ -95,6 +95,17 @@ void WritePosesWithValidity(const std::string& path,
 // pose.
 void WriteInitPoses(const std::string& path, const BodyFitResult& result);
 
+// The personal body of a fit (init/personal_shape.h) fitted to the valid
+// frames and written to `path` (WriteBodyModel): `body` personalised at the
+// fit's betas, to be used with betas = 0. Logs the fit error before and
+// after. Returns the personalised body.
+BodyModel FitAndWritePersonalBody(const std::string& path,
+                                  const BodyModel& body,
+                                  const BodyFitResult& result,
+                                  const std::vector<FrameObservation>& frames,
+                                  const CameraIntrinsics& camera,
+                                  const Eigen::Isometry3d& cam_from_world);
+
 // One line on the joints the valid frames did not show: those never observed
 // ("never seen: left_knee, ...") and those seen in fewer than half of the
 // valid frames; empty when every joint was seen in most frames.
