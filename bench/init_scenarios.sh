@@ -65,8 +65,11 @@ for width in $widths; do
       --output_dir="$out" "${init_flags[@]}" >"$dir.init.log" 2>&1
     truth_body=()
     [[ -f "$dir/gt/body.npz" ]] && truth_body=(--truth_body="$dir/gt/body.npz")
+    # The poses belong to pina_init's personal body when it wrote one.
+    fitted_body=()
+    [[ -f "$out/body.npz" ]] && fitted_body=(--body_model="$out/body.npz")
     score=$("$build_dir/bench/pose_error_bench" --poses="$out/init_poses.npz" \
-      --truth="$dir/gt_poses.npz" "${truth_body[@]}" \
+      --truth="$dir/gt_poses.npz" "${truth_body[@]}" "${fitted_body[@]}" \
       --joints_in_view="$dir/gt/joints_in_view.npz")
     per_frame=$(sed -n 's/.*(\([0-9.]*\) s per frame after the first).*/\1/p' "$out/pina_init.log" | tail -1)
     valid=$(echo "$score" | sed -n 's/.*: \([0-9]* of [0-9]*\) frames valid.*/\1/p')

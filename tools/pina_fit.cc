@@ -24,6 +24,7 @@
 #include <malloc.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <string>
@@ -122,8 +123,13 @@ int Run() {
   if (!keypoints_dir.empty()) {
     RequireDirectory(keypoints_dir, "keypoints folder");
   }
-  BodyModel body = LoadBodyModelOrDefault(options.body_model_path);
+  // Poses from pina_init belong to its personal body (body.npz beside them)
+  // unless a body model is given.
   std::string body_model_path = options.body_model_path;
+  if (body_model_path.empty()) {
+    body_model_path = PersonalBodyOfPoses(options.init_poses_path);
+  }
+  BodyModel body = LoadBodyModelOrDefault(body_model_path);
   Avatar start_avatar;
   const std::string avatar_path = ResolveFlagPath("avatar");
   if (!avatar_path.empty()) start_avatar = ReadAvatar(avatar_path);
@@ -159,20 +165,33 @@ int Run() {
                  "to every frame (pina_init)";
     const std::vector<FrameObservation> frames = LoadFrameObservations(
         sequence, cam_from_world, FLAGS_init_max_points, keypoints_dir);
-    const BodyFitter fitter(body, sequence.camera, cam_from_world, {});
-    const BodyFitResult fit = fitter.Fit(frames, nullptr, Eigen::VectorXd());
+    // With the personal body, the proxy body of both stages is the
+    // subject's own (OUT/body.npz, betas 0).
+    const std::string personal_path =
+        FLAGS_personal_body ? JoinPath(options.output_dir, "body.npz") : "";
+    BodyModel fitted_body;
+    BodyFitOptions fit_options;
+    fit_options.clothing_aware = DetectLooseClothing(
+        body, fit_options, frames, sequence.camera, cam_from_world);
+    const BodyFitResult fit = FitSequence(body,
+                                          fit_options,
+                                          frames,
+                                          sequence.camera,
+                                          cam_from_world,
+                                          nullptr,
+                                          Eigen::VectorXd(),
+                                          personal_path,
+                                          &fitted_body);
     initial_poses = fit.poses;
     use = fit.valid;
-    int num_valid = 0;
-    for (bool valid : fit.valid) num_valid += valid;
-    if (FLAGS_personal_body && num_valid > 0) {
-      // The proxy body of both stages is the subject's own.
-      body_model_path = JoinPath(options.output_dir, "body.npz");
-      body = FitAndWritePersonalBody(
-          body_model_path, body, fit, frames, sequence.camera, cam_from_world);
-      initial_poses.betas.setZero();
+    const bool personal =
+        !personal_path.empty() && std::filesystem::exists(personal_path);
+    if (personal) {
+      body = fitted_body;
+      body_model_path = personal_path;
     }
-    WriteInitPoses(JoinPath(options.output_dir, "init_poses.npz"), fit);
+    WriteInitPoses(
+        JoinPath(options.output_dir, "init_poses.npz"), fit, personal);
     const std::string unobserved =
         DescribeUnobservedJoints(fit.observed, fit.valid);
     if (!unobserved.empty()) {

@@ -71,7 +71,9 @@ DEFINE_int32(num_yaw_candidates,
 DEFINE_bool(clothing_aware,
             pina::BodyFitOptions().clothing_aware,
             "Let the body sit inside loose clothing (points outside the body "
-            "pull less); off for naked or skin-tight subjects.");
+            "pull less); off for naked or skin-tight subjects. Not given: "
+            "decided from the first frames (the share of points far outside "
+            "a plain fit).");
 DEFINE_double(shape_prior_weight,
               pina::BodyFitOptions().shape_prior_weight,
               "Weight of the shape prior (per unit of beta); lower it (e.g. "
@@ -194,11 +196,13 @@ int Run() {
   fit_options.fit_shape = FLAGS_fit_shape;
   fit_options.num_yaw_candidates = FLAGS_num_yaw_candidates;
   fit_options.clothing_aware = FLAGS_clothing_aware;
+  if (gflags::GetCommandLineFlagInfoOrDie("clothing_aware").is_default) {
+    fit_options.clothing_aware = DetectLooseClothing(
+        body, fit_options, frames, input.camera, input.cam_from_world);
+  }
   PINA_INPUT_CHECK(FLAGS_shape_prior_weight >= 0,
                    "--shape_prior_weight must not be negative");
   fit_options.shape_prior_weight = FLAGS_shape_prior_weight;
-  const BodyFitter fitter(
-      body, input.camera, input.cam_from_world, fit_options);
   FramePose first;
   Eigen::VectorXd initial_betas;
   const bool user_start =
@@ -209,14 +213,26 @@ int Run() {
     initial_betas = input.initial_poses.betas;
     LOG(INFO) << "frame 0 starts from " << options.init_poses_path;
   }
-  const BodyFitResult result =
-      fitter.Fit(frames, user_start ? &first : nullptr, initial_betas);
+  const std::string personal_path =
+      FLAGS_personal_body ? JoinPath(options.output_dir, "body.npz") : "";
+  BodyModel fitted_body;
+  const BodyFitResult result = FitSequence(body,
+                                           fit_options,
+                                           frames,
+                                           input.camera,
+                                           input.cam_from_world,
+                                           user_start ? &first : nullptr,
+                                           initial_betas,
+                                           personal_path,
+                                           &fitted_body);
+  const bool personal = FLAGS_personal_body && fitted_body.num_vertices() > 0 &&
+                        std::filesystem::exists(personal_path);
 
   // Outputs: meshes, then the poses file (written last: its presence means
   // the folder is complete).
   const std::string mesh_dir = JoinPath(options.output_dir, "meshes");
   CreateDirectories(mesh_dir);
-  const BodyPoser poser(body, result.poses.betas);
+  const BodyPoser poser(fitted_body, result.poses.betas);
   for (int f = 0; f < num_frames; ++f) {
     WriteMesh(
         JoinPath(mesh_dir, FrameFileName(input.indices[f], ".ply")),
@@ -228,16 +244,8 @@ int Run() {
     num_valid += result.valid[f];
     if (result.valid[f]) rms_sum += result.fit_rms[f];
   }
-  if (FLAGS_personal_body && num_valid > 0) {
-    FitAndWritePersonalBody(JoinPath(options.output_dir, "body.npz"),
-                            body,
-                            result,
-                            frames,
-                            input.camera,
-                            input.cam_from_world);
-  }
   const std::string poses_path = JoinPath(options.output_dir, "init_poses.npz");
-  WriteInitPoses(poses_path, result);
+  WriteInitPoses(poses_path, result, personal);
   const std::string unobserved =
       DescribeUnobservedJoints(result.observed, result.valid);
   if (!unobserved.empty()) {

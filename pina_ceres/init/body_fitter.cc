@@ -665,7 +665,8 @@ double BodyFitter::FitRms(const FrameObservation& frame,
                           const FramePose& pose,
                           const BetasVector& betas,
                           double* near_fraction,
-                          double* capped_rms) const {
+                          double* capped_rms,
+                          double* outside_fraction) const {
   if (!frame.usable()) return std::numeric_limits<double>::infinity();
   BodyState state;
   ComputeBodyState(fit_model_,
@@ -686,10 +687,12 @@ double BodyFitter::FitRms(const FrameObservation& frame,
   const double near_distance =
       options_.clothing_margin > 0 ? options_.clothing_margin : 0.03;
   int near = 0;
+  int outside = 0;
   double capped_sum = 0;
   for (const Eigen::Vector3d& p : frame.points) {
     const double signed_distance = field.SignedDistance(p);
     near += std::abs(signed_distance) <= near_distance;
+    outside += signed_distance > near_distance;
     const double d = signed_distance < 0
                          ? -signed_distance
                          : std::min(signed_distance, outside_limit);
@@ -699,6 +702,9 @@ double BodyFitter::FitRms(const FrameObservation& frame,
     const double capped = std::min(signed_distance < 0 ? 0.1 : near_distance,
                                    std::abs(signed_distance));
     capped_sum += capped * capped;
+  }
+  if (outside_fraction != nullptr) {
+    *outside_fraction = static_cast<double>(outside) / frame.points.size();
   }
   if (capped_rms != nullptr) {
     *capped_rms = std::sqrt(capped_sum / frame.points.size());
@@ -723,8 +729,12 @@ FrameAssessment BodyFitter::Assess(const FrameObservation& frame,
   FrameAssessment assessment;
   if (!frame.usable()) return assessment;
   double capped_rms = 0;
-  assessment.fit_rms =
-      FitRms(frame, pose, betas, &assessment.near_fraction, &capped_rms);
+  assessment.fit_rms = FitRms(frame,
+                              pose,
+                              betas,
+                              &assessment.near_fraction,
+                              &capped_rms,
+                              &assessment.outside_fraction);
   BodyState state;
   ComputeBodyState(fit_model_,
                    pose.pose.data(),
@@ -979,6 +989,7 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
     result.fit_rms.assign(num_frames, std::numeric_limits<double>::infinity());
     result.evidence.assign(num_frames, BodyEvidence());
     result.near_fraction.assign(num_frames, 0.0);
+    result.outside_fraction.assign(num_frames, 0.0);
     result.observed.assign(num_frames, std::array<bool, kNumJoints>{});
     return result;
   }
@@ -1149,9 +1160,73 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
     }
   }
 
+  FinishFit(frames,
+            usable,
+            options_.refine_outer_iterations,
+            start,
+            &poses,
+            &assessed,
+            &betas,
+            &result);
+  return result;
+}
+
+BodyFitResult BodyFitter::Refine(const std::vector<FrameObservation>& frames,
+                                 const PoseSequence& starts) const {
+  CHECK_EQ(static_cast<int>(frames.size()), starts.num_frames());
+  const auto start = std::chrono::steady_clock::now();
+  const int num_frames = static_cast<int>(frames.size());
+  BetasVector betas = BetasVector::Zero();
+  for (int b = 0; b < std::min<int>(kFitBetas, starts.betas.size()); ++b) {
+    betas[b] = starts.betas[b];
+  }
+  BodyFitResult result;
+  std::vector<int> usable;
+  for (int f = 0; f < num_frames; ++f) {
+    if (frames[f].usable()) {
+      usable.push_back(f);
+    } else {
+      ++result.num_skipped;
+    }
+  }
+  std::vector<FramePose> poses(num_frames);
+  for (int f = 0; f < num_frames; ++f) {
+    poses[f].pose = starts.poses[f];
+    poses[f].translation = starts.translations[f];
+  }
+  std::vector<FrameAssessment> assessed(num_frames);
+  ParallelFor(0, static_cast<int64_t>(usable.size()), [&](int64_t u) {
+    assessed[usable[u]] = Assess(frames[usable[u]], poses[usable[u]], betas);
+  });
+  if (usable.empty()) return result;
+  FinishFit(frames,
+            usable,
+            std::max(1, options_.outer_iterations),
+            start,
+            &poses,
+            &assessed,
+            &betas,
+            &result);
+  return result;
+}
+
+void BodyFitter::FinishFit(const std::vector<FrameObservation>& frames,
+                           const std::vector<int>& usable,
+                           int refine_outer_iterations,
+                           std::chrono::steady_clock::time_point start,
+                           std::vector<FramePose>* poses_out,
+                           std::vector<FrameAssessment>* assessed_out,
+                           BetasVector* betas_out,
+                           BodyFitResult* result_out) const {
+  std::vector<FramePose>& poses = *poses_out;
+  std::vector<FrameAssessment>& assessed = *assessed_out;
+  BetasVector& betas = *betas_out;
+  BodyFitResult& result = *result_out;
+  const int num_frames = static_cast<int>(frames.size());
+  const int num_usable = static_cast<int>(usable.size());
   // Refinement: every frame against its valid neighbours, in parallel.
   if (options_.refine_in_parallel && num_usable > 1 &&
-      options_.refine_outer_iterations > 0) {
+      refine_outer_iterations > 0) {
     const std::vector<FramePose> tracked = poses;
     const std::vector<FrameAssessment> tracked_assessed = assessed;
     ParallelFor(0, num_usable, [&](int64_t u) {
@@ -1167,7 +1242,7 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
       BetasVector frame_betas = betas;
       FitFrame(frames[f],
                neighbors,
-               options_.refine_outer_iterations,
+               refine_outer_iterations,
                options_.inner_iterations,
                0,
                false,
@@ -1205,6 +1280,7 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
   result.fit_rms.resize(num_frames);
   result.evidence.resize(num_frames);
   result.near_fraction.resize(num_frames);
+  result.outside_fraction.resize(num_frames);
   result.observed.resize(num_frames);
   for (int f = 0; f < num_frames; ++f) {
     result.poses.poses[f] = poses[f].pose;
@@ -1215,6 +1291,7 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
                             : std::numeric_limits<double>::infinity();
     result.evidence[f] = assessed[f].evidence;
     result.near_fraction[f] = assessed[f].near_fraction;
+    result.outside_fraction[f] = assessed[f].outside_fraction;
     result.observed[f] = assessed[f].observed;
     if (frames[f].usable() && !result.valid[f]) {
       const BodyEvidence& e = assessed[f].evidence;
@@ -1234,7 +1311,6 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
   const int num_betas = std::max(1, fit_model_.num_active_betas());
   result.poses.betas = betas.head(num_betas);
   result.total_seconds = Seconds(start);
-  return result;
 }
 
 }  // namespace pina

@@ -44,6 +44,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -179,8 +180,9 @@ struct FramePose {
 
 // How well a pose explains a frame.
 struct FrameAssessment {
-  double fit_rms = 0;        // FitRms, metres.
-  double near_fraction = 0;  // Observed points near the body (FitRms).
+  double fit_rms = 0;           // FitRms, metres.
+  double near_fraction = 0;     // Observed points near the body (FitRms).
+  double outside_fraction = 0;  // Points beyond clothing_margin outside.
   BodyEvidence evidence;
   // Per joint: its body part is seen (not hidden, inside the image) — a
   // joint whose subtree shows less than occluded_visible_fraction is not.
@@ -197,7 +199,8 @@ struct BodyFitResult {
   std::vector<bool> valid;
   std::vector<double> fit_rms;  // Metres, observed points to the body.
   std::vector<BodyEvidence> evidence;
-  std::vector<double> near_fraction;  // FrameAssessment::near_fraction.
+  std::vector<double> near_fraction;     // FrameAssessment::near_fraction.
+  std::vector<double> outside_fraction;  // FrameAssessment::outside_fraction.
   // Per frame and joint (see FrameAssessment::observed); all false for a
   // skipped frame.
   std::vector<std::array<bool, kNumJoints>> observed;
@@ -220,6 +223,13 @@ class BodyFitter {
   BodyFitResult Fit(const std::vector<FrameObservation>& frames,
                     const FramePose* first_pose,
                     const Eigen::VectorXd& initial_betas) const;
+
+  // Refits every frame from `starts` (e.g. the poses of a fit with another
+  // body, such as the original model before the personal body): parallel
+  // per-frame fits against the neighbours, then the joint pass, as at the
+  // end of Fit. `starts.betas` is the starting shape.
+  BodyFitResult Refine(const std::vector<FrameObservation>& frames,
+                       const PoseSequence& starts) const;
 
   // Building blocks (also used by the tests).
   // Automatic start: the best of the yaw candidates after a short fit.
@@ -270,12 +280,14 @@ class BodyFitter {
   // `near_fraction` (may be null): the fraction of the points within
   // clothing_margin of the surface; `capped_rms` (may be null): the RMS over
   // all points of the distance capped at clothing_margin outside the body and
-  // 10 cm inside (FrameAssessment::score's data part).
+  // 10 cm inside (FrameAssessment::score's data part); `outside_fraction`:
+  // the fraction of the points more than clothing_margin outside the body.
   double FitRms(const FrameObservation& frame,
                 const FramePose& pose,
                 const BetasVector& betas,
                 double* near_fraction = nullptr,
-                double* capped_rms = nullptr) const;
+                double* capped_rms = nullptr,
+                double* outside_fraction = nullptr) const;
   // The occluded-joint hold weights FitFrame gives `frame`'s joints at
   // `pose` and `betas` (per joint; BodyFitOptions::occluded_hold_weight),
   // decided by the same visibility render as the fit (for tests and
@@ -310,6 +322,16 @@ class BodyFitter {
   std::array<double, kNumJoints> HoldWeights(
       const std::vector<int>& seen_vertices) const;
   void AddPrior(FramePose* pose, ProblemParts* parts) const;
+  // The end of a fit: refinement against the neighbours, the joint pass, the
+  // final assessment and the result.
+  void FinishFit(const std::vector<FrameObservation>& frames,
+                 const std::vector<int>& usable,
+                 int refine_outer_iterations,
+                 std::chrono::steady_clock::time_point start,
+                 std::vector<FramePose>* poses,
+                 std::vector<FrameAssessment>* assessed,
+                 BetasVector* betas,
+                 BodyFitResult* result) const;
   // Fits frame f from `start` (tracking schedule); with its assessment.
   std::pair<FramePose, FrameAssessment> Track(const FrameObservation& frame,
                                               const FramePose& start,

@@ -295,9 +295,15 @@ void WritePosesWithValidity(const std::string& path,
   WriteNpz(path, PosesWithValidity(sequence, valid, error_name, errors));
 }
 
-void WriteInitPoses(const std::string& path, const BodyFitResult& result) {
+void WriteInitPoses(const std::string& path,
+                    const BodyFitResult& result,
+                    bool personal_body) {
   NpzArchive arrays =
       PosesWithValidity(result.poses, result.valid, "fit_rms", result.fit_rms);
+  NpyArray& marker = arrays["personal_body"];
+  marker.shape = {1};
+  marker.dtype = "|u1";
+  marker.values = {personal_body ? 1.0 : 0.0};
   const int num_frames = result.poses.num_frames();
   CHECK_EQ(static_cast<int>(result.observed.size()), num_frames);
   NpyArray& observed = arrays["observed"];
@@ -311,12 +317,54 @@ void WriteInitPoses(const std::string& path, const BodyFitResult& result) {
   WriteNpz(path, arrays);
 }
 
-BodyModel FitAndWritePersonalBody(const std::string& path,
-                                  const BodyModel& body,
-                                  const BodyFitResult& result,
-                                  const std::vector<FrameObservation>& frames,
-                                  const CameraIntrinsics& camera,
-                                  const Eigen::Isometry3d& cam_from_world) {
+bool DetectLooseClothing(const BodyModel& body,
+                         const BodyFitOptions& options,
+                         const std::vector<FrameObservation>& frames,
+                         const CameraIntrinsics& camera,
+                         const Eigen::Isometry3d& cam_from_world,
+                         int num_frames,
+                         double outside_fraction) {
+  std::vector<FrameObservation> first;
+  for (const FrameObservation& frame : frames) {
+    if (static_cast<int>(first.size()) >= num_frames) break;
+    if (frame.usable()) first.push_back(frame);
+  }
+  if (first.empty()) return options.clothing_aware;
+  BodyFitOptions plain = options;
+  plain.clothing_aware = false;
+  plain.verbose = false;
+  const BodyFitResult fit = BodyFitter(body, camera, cam_from_world, plain)
+                                .Fit(first, nullptr, Eigen::VectorXd());
+  double sum = 0;
+  for (double fraction : fit.outside_fraction) sum += fraction;
+  const double mean = sum / fit.outside_fraction.size();
+  const bool loose = mean > outside_fraction;
+  LOG(INFO) << "clothing: " << 100 * mean << "% of the points of the first "
+            << first.size() << " frames lie beyond "
+            << 1e3 * options.clothing_margin << " mm outside the body ("
+            << (loose ? "loose clothing: clothing-aware fitting"
+                      : "naked or tight: every point treated alike")
+            << ", threshold " << 100 * outside_fraction << "%)";
+  return loose;
+}
+
+BodyFitResult FitSequence(const BodyModel& body,
+                          const BodyFitOptions& options,
+                          const std::vector<FrameObservation>& frames,
+                          const CameraIntrinsics& camera,
+                          const Eigen::Isometry3d& cam_from_world,
+                          const FramePose* first_pose,
+                          const Eigen::VectorXd& initial_betas,
+                          const std::string& personal_body_path,
+                          BodyModel* fitted_body) {
+  const BodyFitter fitter(body, camera, cam_from_world, options);
+  BodyFitResult result = fitter.Fit(frames, first_pose, initial_betas);
+  int num_valid = 0;
+  for (bool valid : result.valid) num_valid += valid;
+  if (personal_body_path.empty() || num_valid == 0) {
+    if (fitted_body != nullptr) *fitted_body = body;
+    return result;
+  }
   const int num_frames = result.poses.num_frames();
   std::vector<FramePose> poses(num_frames);
   for (int f = 0; f < num_frames; ++f) {
@@ -331,13 +379,47 @@ BodyModel FitAndWritePersonalBody(const std::string& path,
                                                camera,
                                                cam_from_world);
   const BodyModel personal = PersonalizedBody(body, result.poses.betas, shape);
-  WriteBodyModel(path, personal);
+  WriteBodyModel(personal_body_path, personal);
   LOG(INFO) << "personal body (bone scales and offsets beyond the betas, "
             << shape.frames_used.size() << " frames, " << shape.seconds
             << " s): fit rms " << 1e3 * shape.rms_before << " -> "
-            << 1e3 * shape.rms_after << " mm; wrote " << path
-            << " (use it with betas 0)";
-  return personal;
+            << 1e3 * shape.rms_after << " mm; wrote " << personal_body_path;
+  // Every frame again with the subject's own body (its shape fixed).
+  BodyFitOptions refine_options = options;
+  refine_options.fit_shape = false;
+  const BodyFitter personal_fitter(
+      personal, camera, cam_from_world, refine_options);
+  PoseSequence starts = result.poses;
+  starts.betas = Eigen::VectorXd::Zero(result.poses.betas.size());
+  BodyFitResult refined = personal_fitter.Refine(frames, starts);
+  refined.num_recovered = result.num_recovered;
+  refined.first_frame_seconds = result.first_frame_seconds;
+  refined.total_seconds += result.total_seconds + shape.seconds;
+  int refined_valid = 0;
+  for (bool valid : refined.valid) refined_valid += valid;
+  LOG(INFO) << "refitted with the personal body: " << refined_valid << " of "
+            << num_frames << " frames valid (" << num_valid
+            << " with the model's body)";
+  if (fitted_body != nullptr) *fitted_body = personal;
+  return refined;
+}
+
+std::string PersonalBodyOfPoses(const std::string& poses_path) {
+  if (poses_path.empty()) return "";
+  const NpzArchive arrays = ReadNpz(poses_path);
+  const auto marker = arrays.find("personal_body");
+  if (marker == arrays.end() || marker->second.values.empty() ||
+      marker->second.values[0] == 0) {
+    return "";
+  }
+  const std::string path = JoinPath(
+      std::filesystem::path(poses_path).parent_path().string(), "body.npz");
+  PINA_INPUT_CHECK(std::filesystem::exists(path),
+                   poses_path,
+                   ": its poses belong to the personal body ",
+                   path,
+                   ", which does not exist (pass --body_model)");
+  return path;
 }
 
 std::string DescribeUnobservedJoints(

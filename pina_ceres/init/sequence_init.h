@@ -89,22 +89,48 @@ void WritePosesWithValidity(const std::string& path,
                             const std::vector<bool>& valid,
                             const std::string& error_name,
                             const std::vector<double>& errors);
-// The initial-poses file of a body fit (error: fit_rms), with observed
+// The initial-poses file of a body fit (error: fit_rms), with
+// personal_body (1,) uint8 = 1 when the poses belong to the personal body
+// body.npz beside the file, and observed
 // (N, 24) uint8: 1 where the frame showed the joint's body part
 // (BodyFitResult::observed); a joint the camera never saw keeps its prior
 // pose.
-void WriteInitPoses(const std::string& path, const BodyFitResult& result);
+void WriteInitPoses(const std::string& path,
+                    const BodyFitResult& result,
+                    bool personal_body = false);
 
-// The personal body of a fit (init/personal_shape.h) fitted to the valid
-// frames and written to `path` (WriteBodyModel): `body` personalised at the
-// fit's betas, to be used with betas = 0. Logs the fit error before and
-// after. Returns the personalised body.
-BodyModel FitAndWritePersonalBody(const std::string& path,
-                                  const BodyModel& body,
-                                  const BodyFitResult& result,
-                                  const std::vector<FrameObservation>& frames,
-                                  const CameraIntrinsics& camera,
-                                  const Eigen::Isometry3d& cam_from_world);
+// Whether the subject wears clothing the body cannot explain: the body
+// fitted (clothing_aware off) to the first `num_frames` usable frames, and
+// the mean fraction of their points more than clothing_margin outside it
+// above `outside_fraction` (a naked or tight-clothed subject: a few percent;
+// a skirt or dress: tens of percent). Logs the decision.
+bool DetectLooseClothing(const BodyModel& body,
+                         const BodyFitOptions& options,
+                         const std::vector<FrameObservation>& frames,
+                         const CameraIntrinsics& camera,
+                         const Eigen::Isometry3d& cam_from_world,
+                         int num_frames = 3,
+                         double outside_fraction = 0.08);
+
+// The body fit of a sequence (BodyFitter::Fit) and, with
+// `personal_body_path` not empty, the personal body (init/personal_shape.h)
+// fitted to its valid frames, written there (WriteBodyModel) and every frame
+// refitted with it at betas 0 (BodyFitter::Refine): the poses of the result
+// then belong to that body (betas 0). `*fitted_body` (may be null) receives
+// the body the poses belong to.
+BodyFitResult FitSequence(const BodyModel& body,
+                          const BodyFitOptions& options,
+                          const std::vector<FrameObservation>& frames,
+                          const CameraIntrinsics& camera,
+                          const Eigen::Isometry3d& cam_from_world,
+                          const FramePose* first_pose,
+                          const Eigen::VectorXd& initial_betas,
+                          const std::string& personal_body_path,
+                          BodyModel* fitted_body);
+
+// The personal body that a pina_init poses file belongs to: body.npz beside
+// it when the file says so (its 'personal_body' array), else empty.
+std::string PersonalBodyOfPoses(const std::string& poses_path);
 
 // One line on the joints the valid frames did not show: those never observed
 // ("never seen: left_knee, ...") and those seen in fewer than half of the
