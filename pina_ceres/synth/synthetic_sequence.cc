@@ -171,6 +171,31 @@ std::vector<std::array<bool, kNumJoints>> JointsInView(
   return JointsInView(poser, sequence, camera, cam_from_world);
 }
 
+namespace {
+
+// seq.flags' --cam_from_world line when the camera is not the default one
+// (which the tools assume without the flag), so that poses fitted to the
+// sequence are in the world of its ground truth; empty otherwise.
+std::string CamFromWorldFlag(const SyntheticSequenceOptions& options) {
+  const SyntheticSequenceOptions defaults;
+  if (options.camera_distance == defaults.camera_distance &&
+      options.camera_height == defaults.camera_height) {
+    return "";
+  }
+  const Eigen::Isometry3d cam_from_world = SyntheticCamFromWorld(options);
+  std::string values;
+  for (int r = 0; r < 3; ++r) {
+    for (int k = 0; k < 4; ++k) {
+      const double value = k < 3 ? cam_from_world.linear()(r, k)
+                                 : cam_from_world.translation()[r];
+      values += StrCat(values.empty() ? "" : ",", value);
+    }
+  }
+  return StrCat("--cam_from_world=", values, "\n");
+}
+
+}  // namespace
+
 Eigen::Isometry3d SyntheticCamFromWorld(
     const SyntheticSequenceOptions& options) {
   // Camera axes (x right, y down, z forward) in world coordinates: x_world,
@@ -389,7 +414,8 @@ void WriteSequence(const ClothedSubject& subject,
           options.noise.depth_scale,
           "\n",
           "--min_depth=0.3\n--max_depth=6\n",
-          "--init_poses=init_poses.npz\n"));
+          "--init_poses=init_poses.npz\n",
+          CamFromWorldFlag(options)));
   LOG(INFO) << "wrote " << num_frames << " frames to " << output_dir;
 }
 
