@@ -13,7 +13,7 @@
 #include "pina_ceres/field/shape_network.h"
 #include "pina_ceres/field/skinning_network.h"
 #include "pina_ceres/fit/avatar.h"
-#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/util/file.h"
 #include "tests/test_util.h"
 

@@ -13,7 +13,7 @@
 #include "pina_ceres/body/body_model.h"
 #include "pina_ceres/body/default_body.h"
 #include "pina_ceres/body/motion.h"
-#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/util/file.h"
 #include "tests/test_util.h"
 

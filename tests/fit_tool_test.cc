@@ -12,7 +12,7 @@
 #include "pina_ceres/body/default_body.h"
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/fit/avatar.h"
-#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/io/npz.h"
 #include "pina_ceres/synth/synthetic_sequence.h"
 #include "pina_ceres/util/file.h"

@@ -17,7 +17,7 @@
 #include "pina_ceres/body/body_model.h"
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/data/sequence.h"
-#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/io/npz.h"
 #include "pina_ceres/util/file.h"

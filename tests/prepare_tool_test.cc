@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/io/npz.h"
 #include "pina_ceres/util/file.h"

@@ -13,6 +13,7 @@
 
 #include "pina_ceres/body/body_model.h"
 #include "pina_ceres/body/default_body.h"
+#include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/geometry/mesh_preview.h"
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/util/error.h"

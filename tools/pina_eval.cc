@@ -22,7 +22,7 @@
 #include <vector>
 
 #include "pina_ceres/eval/mesh_metrics.h"
-#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
 #include "pina_ceres/util/tool_main.h"

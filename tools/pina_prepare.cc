@@ -20,7 +20,7 @@
 #include "pina_ceres/data/prepared_frame.h"
 #include "pina_ceres/data/sequence.h"
 #include "pina_ceres/data/sequence_flags.h"
-#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
 #include "pina_ceres/util/parallel.h"

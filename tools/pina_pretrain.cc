@@ -18,7 +18,7 @@
 #include "pina_ceres/data/sequence_flags.h"  // --body_model.
 #include "pina_ceres/fit/avatar.h"
 #include "pina_ceres/fit/pretrain.h"
-#include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
 #include "pina_ceres/util/tool_main.h"

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
 

@@ -12,6 +12,7 @@
 #include <fstream>
 
 #include "pina_ceres/body/default_body.h"
+#include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/util/file.h"
 #include "tests/test_util.h"
 
