@@ -6,9 +6,9 @@
 // The skinning network here is constructed, not trained: He-initialised with
 // unit-scale logits plus a bias towards a few bones, a smooth field under which
 // LBS stays invertible. Deformed points are canonical points skinned forward
-// with it, so each has a root by construction. (pina_ceres/fit/
-// deformed_sdf_terms_test.cc repeats the checks with a network fitted to the
-// body's weights on points near the body surface.)
+// with it, so each has a root by construction.
+// (deformed_sdf_terms_fitted_test.cc repeats the checks with a network fitted
+// to the body's weights on points near the body surface.)
 #include "cost_functions/deformed_sdf_terms.h"
 
 #include <gtest/gtest.h>
@@ -406,9 +406,9 @@ TEST_F(DeformedSdfTermsTest, BatchedRangesMatchSingleSamples) {
   ExpectBatchedMatchesSingle(normal, blocks);
 }
 
-// The batched pose/translation Jacobian rows (what tracking a pose asks for) equal
-// the generic per-sample rows from unit-weight VJPs, including a sample without a
-// root (all-zero rows).
+// The batched pose/translation Jacobian rows (what tracking a pose asks for)
+// equal the generic per-sample rows from unit-weight VJPs, including a sample
+// without a root (all-zero rows).
 TEST_F(DeformedSdfTermsTest, BatchedPoseJacobiansEqualPerSampleRows) {
   Eigen::Matrix3Xd points(3, 6);
   points.leftCols(5) = DeformedPoints(5, 23);
@@ -419,15 +419,19 @@ TEST_F(DeformedSdfTermsTest, BatchedPoseJacobiansEqualPerSampleRows) {
   for (const ResidualTerm* term : {static_cast<const ResidualTerm*>(&on),
                                    static_cast<const ResidualTerm*>(&off)}) {
     Eigen::VectorXd r_batched(6), r_generic(6);
-    Eigen::MatrixXd pose_batched = Eigen::MatrixXd::Zero(72, 6);  // Column = row.
+    Eigen::MatrixXd pose_batched =
+        Eigen::MatrixXd::Zero(72, 6);  // Column = row.
     Eigen::MatrixXd pose_generic = pose_batched;
     Eigen::MatrixXd trans_batched = Eigen::MatrixXd::Zero(3, 6);
     Eigen::MatrixXd trans_generic = trans_batched;
-    double* batched[] = {nullptr, nullptr, pose_batched.data(), trans_batched.data()};
-    double* generic[] = {nullptr, nullptr, pose_generic.data(), trans_generic.data()};
-    ASSERT_TRUE(term->EvaluateJacobians(blocks.data(), 0, 6, r_batched.data(), batched));
-    ASSERT_TRUE(term->ResidualTerm::EvaluateJacobians(blocks.data(), 0, 6,
-                                                      r_generic.data(), generic));
+    double* batched[] = {
+        nullptr, nullptr, pose_batched.data(), trans_batched.data()};
+    double* generic[] = {
+        nullptr, nullptr, pose_generic.data(), trans_generic.data()};
+    ASSERT_TRUE(term->EvaluateJacobians(
+        blocks.data(), 0, 6, r_batched.data(), batched));
+    ASSERT_TRUE(term->ResidualTerm::EvaluateJacobians(
+        blocks.data(), 0, 6, r_generic.data(), generic));
     EXPECT_LT((r_batched - r_generic).norm(), 1e-12);
     EXPECT_GT(pose_generic.norm(), 0.0);
     EXPECT_LT(RelativeError(pose_batched, pose_generic), 1e-10);

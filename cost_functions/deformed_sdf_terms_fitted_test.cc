@@ -1,13 +1,12 @@
 // The deformed-space terms (cost_functions/deformed_sdf_terms.h) on a skinning
 // network fitted to the default body's skinning weights (a few hundred L-BFGS
-// iterations of SkinningWeightTerm through TermObjective, hence this test lives
-// in fit/), at deformed points made by forward-skinning canonical body-surface
-// points with a modest pose: the roots are found, every block's Jacobian
-// matches central differences, batched ranges equal single samples, the
-// training path (TermObjective) equals a ceres::Problem of the same terms, and
-// the search on a grid sampled from the network finds the network's roots.
-#include "cost_functions/deformed_sdf_terms.h"
-
+// iterations of SkinningWeightTerm through fit/term_objective.h, a test
+// dependency of this module), at deformed points made by forward-skinning
+// canonical body-surface points with a modest pose: the roots are found, every
+// block's Jacobian matches central differences, batched ranges equal single
+// samples, the training path (TermObjective) equals a ceres::Problem of the
+// same terms, and the search on a grid sampled from the network finds the
+// network's roots.
 #include <ceres/ceres.h>
 #include <ceres/gradient_problem.h>
 #include <ceres/gradient_problem_solver.h>
@@ -18,6 +17,7 @@
 #include <vector>
 
 #include "cost_functions/canonical_terms.h"
+#include "cost_functions/deformed_sdf_terms.h"
 #include "cost_functions/residual_term_cost_function.h"
 #include "pina_ceres/body/default_body.h"
 #include "pina_ceres/deform/forward_skinning.h"
