@@ -20,12 +20,9 @@ CanonicalSdfTerm::CanonicalSdfTerm(const ShapeNetwork* network,
                                    Eigen::VectorXd target_sdf,
                                    Eigen::VectorXd body_pose,
                                    double weight)
-    : network_(network),
-      points_(std::move(points)),
+    : CanonicalTerm(network, std::move(points), weight),
       target_sdf_(std::move(target_sdf)),
-      body_pose_(PoseColumn(*network, body_pose)),
-      weight_(weight),
-      sizes_{network->num_parameters()} {
+      body_pose_(PoseColumn(*network, body_pose)) {
   CHECK_EQ(points_.cols(), target_sdf_.size());
 }
 
@@ -40,8 +37,7 @@ bool CanonicalSdfTerm::Run(double const* const* parameters,
   const Eigen::MatrixXd points = points_.middleCols(begin, count);
   ShapeNetwork::Workspace workspace;
   Eigen::MatrixXd values;
-  const bool backward =
-      residual_weights != nullptr || weight_function != nullptr;
+  const bool backward = TakesGradient(residual_weights, weight_function);
   network_->Values(parameters[0],
                    points,
                    body_pose_,
@@ -50,10 +46,9 @@ bool CanonicalSdfTerm::Run(double const* const* parameters,
   Eigen::Map<Eigen::VectorXd> r(residuals, count);
   r = weight_ * (values.row(0).transpose() - target_sdf_.segment(begin, count));
   std::vector<double> storage;
-  residual_weights = ResolveWeights(
-      residuals, count, residual_weights, weight_function, &storage);
-  if (residual_weights == nullptr || gradients[0] == nullptr)
-    return r.allFinite();
+  residual_weights = GradientWeights(
+      residuals, count, residual_weights, weight_function, gradients, &storage);
+  if (residual_weights == nullptr) return r.allFinite();
   const Eigen::MatrixXd value_gradient =
       weight_ * Eigen::Map<const Eigen::RowVectorXd>(residual_weights, count);
   network_->Backward(parameters[0],
@@ -70,11 +65,8 @@ EikonalTerm::EikonalTerm(const ShapeNetwork* network,
                          Eigen::Matrix3Xd points,
                          Eigen::VectorXd body_pose,
                          double weight)
-    : network_(network),
-      points_(std::move(points)),
-      body_pose_(PoseColumn(*network, body_pose)),
-      weight_(weight),
-      sizes_{network->num_parameters()} {}
+    : CanonicalTerm(network, std::move(points), weight),
+      body_pose_(PoseColumn(*network, body_pose)) {}
 
 bool EikonalTerm::Run(double const* const* parameters,
                       int begin,
@@ -96,10 +88,9 @@ bool EikonalTerm::Run(double const* const* parameters,
   Eigen::Map<Eigen::VectorXd> r(residuals, count);
   r = weight_ * EikonalResidual(spatial_gradients);
   std::vector<double> storage;
-  residual_weights = ResolveWeights(
-      residuals, count, residual_weights, weight_function, &storage);
-  if (residual_weights == nullptr || gradients[0] == nullptr)
-    return r.allFinite();
+  residual_weights = GradientWeights(
+      residuals, count, residual_weights, weight_function, gradients, &storage);
+  if (residual_weights == nullptr) return r.allFinite();
   const Eigen::VectorXd residual_gradient =
       weight_ * Eigen::Map<const Eigen::VectorXd>(residual_weights, count);
   const Eigen::MatrixXd gradient_gradient =
@@ -118,11 +109,8 @@ SkinningWeightTerm::SkinningWeightTerm(const SkinningNetwork* network,
                                        Eigen::Matrix3Xd points,
                                        Eigen::MatrixXd target_weights,
                                        double weight)
-    : network_(network),
-      points_(std::move(points)),
-      target_weights_(std::move(target_weights)),
-      weight_(weight),
-      sizes_{network->num_parameters()} {
+    : CanonicalTerm(network, std::move(points), weight),
+      target_weights_(std::move(target_weights)) {
   CHECK_EQ(target_weights_.rows(), network->num_bones());
   CHECK_EQ(target_weights_.cols(), points_.cols());
 }
@@ -139,20 +127,19 @@ bool SkinningWeightTerm::Run(double const* const* parameters,
   const Eigen::MatrixXd points = points_.middleCols(begin, count);
   SkinningNetwork::Workspace workspace;
   Eigen::MatrixXd weights;
-  const bool backward =
-      residual_weights != nullptr || weight_function != nullptr;
+  const bool backward = TakesGradient(residual_weights, weight_function);
   network_->Weights(
       parameters[0], points, &weights, backward ? &workspace : nullptr);
   Eigen::Map<Eigen::MatrixXd> r(residuals, num_bones, count);
   r = weight_ * (weights - target_weights_.middleCols(begin, count));
   std::vector<double> storage;
-  residual_weights = ResolveWeights(residuals,
-                                    static_cast<size_t>(num_bones) * count,
-                                    residual_weights,
-                                    weight_function,
-                                    &storage);
-  if (residual_weights == nullptr || gradients[0] == nullptr)
-    return r.allFinite();
+  residual_weights = GradientWeights(residuals,
+                                     static_cast<size_t>(num_bones) * count,
+                                     residual_weights,
+                                     weight_function,
+                                     gradients,
+                                     &storage);
+  if (residual_weights == nullptr) return r.allFinite();
   const Eigen::MatrixXd weight_gradient =
       weight_ *
       Eigen::Map<const Eigen::MatrixXd>(residual_weights, num_bones, count);

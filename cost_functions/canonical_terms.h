@@ -8,6 +8,8 @@
 #define PINA_CERES_COST_FUNCTIONS_CANONICAL_TERMS_H_
 
 #include <Eigen/Core>
+#include <cstddef>
+#include <utility>
 #include <vector>
 
 #include "cost_functions/residual_term.h"
@@ -16,10 +18,57 @@
 
 namespace pina {
 
+// What the canonical terms share: the network, the fixed canonical points
+// (3 x N, one sample each), the term's weight and the one parameter block, the
+// network's weights. Network is ShapeNetwork or SkinningNetwork (not owned;
+// must outlive the term).
+template <typename Derived, typename Network>
+class CanonicalTerm : public FusedResidualTerm<Derived> {
+ public:
+  int num_samples() const override { return static_cast<int>(points_.cols()); }
+  const std::vector<int>& parameter_block_sizes() const override {
+    return sizes_;
+  }
+
+ protected:
+  CanonicalTerm(const Network* network, Eigen::Matrix3Xd points, double weight)
+      : network_(network),
+        points_(std::move(points)),
+        weight_(weight),
+        sizes_{network->num_parameters()} {}
+
+  // Whether a Run() with these arguments takes a VJP (so that its forward
+  // pass keeps the network's workspace).
+  static bool TakesGradient(
+      const double* residual_weights,
+      const ResidualTerm::WeightFunction* weight_function) {
+    return residual_weights != nullptr || weight_function != nullptr;
+  }
+  // The VJP weights of a Run() over `size` residuals (ResolveWeights, kept in
+  // `storage`), or null when there is no gradient to take (no weights, or no
+  // gradient wanted for the network's weights).
+  static const double* GradientWeights(
+      const double* residuals,
+      size_t size,
+      const double* residual_weights,
+      const ResidualTerm::WeightFunction* weight_function,
+      double* const* gradients,
+      std::vector<double>* storage) {
+    const double* weights = FusedResidualTerm<Derived>::ResolveWeights(
+        residuals, size, residual_weights, weight_function, storage);
+    return weights != nullptr && gradients[0] != nullptr ? weights : nullptr;
+  }
+
+  const Network* network_;
+  Eigen::Matrix3Xd points_;
+  double weight_;
+  std::vector<int> sizes_;
+};
+
 // r_s = weight (f_sdf(x_s, p) - sdf_s): the shape network reproduces target
 // signed distances (pretraining: the canonical body mesh's). `body_pose` (69 x
 // 1) conditions the network (ignored without pose conditioning).
-class CanonicalSdfTerm : public FusedResidualTerm<CanonicalSdfTerm> {
+class CanonicalSdfTerm : public CanonicalTerm<CanonicalSdfTerm, ShapeNetwork> {
  public:
   CanonicalSdfTerm(const ShapeNetwork* network,
                    Eigen::Matrix3Xd points,
@@ -27,11 +76,7 @@ class CanonicalSdfTerm : public FusedResidualTerm<CanonicalSdfTerm> {
                    Eigen::VectorXd body_pose,
                    double weight);
 
-  int num_samples() const override { return static_cast<int>(points_.cols()); }
   int residuals_per_sample() const override { return 1; }
-  const std::vector<int>& parameter_block_sizes() const override {
-    return sizes_;
-  }
 
  private:
   friend class FusedResidualTerm<CanonicalSdfTerm>;
@@ -43,28 +88,20 @@ class CanonicalSdfTerm : public FusedResidualTerm<CanonicalSdfTerm> {
            const WeightFunction* weight_function,
            double* const* gradients) const;
 
-  const ShapeNetwork* network_;
-  Eigen::Matrix3Xd points_;
   Eigen::VectorXd target_sdf_;
   Eigen::MatrixXd body_pose_;
-  double weight_;
-  std::vector<int> sizes_;
 };
 
 // r_s = weight (|grad_x f_sdf(x_s, p)| - 1) (PINA eq. 11 with squared loss;
 // IGR).
-class EikonalTerm : public FusedResidualTerm<EikonalTerm> {
+class EikonalTerm : public CanonicalTerm<EikonalTerm, ShapeNetwork> {
  public:
   EikonalTerm(const ShapeNetwork* network,
               Eigen::Matrix3Xd points,
               Eigen::VectorXd body_pose,
               double weight);
 
-  int num_samples() const override { return static_cast<int>(points_.cols()); }
   int residuals_per_sample() const override { return 1; }
-  const std::vector<int>& parameter_block_sizes() const override {
-    return sizes_;
-  }
 
  private:
   friend class FusedResidualTerm<EikonalTerm>;
@@ -76,29 +113,22 @@ class EikonalTerm : public FusedResidualTerm<EikonalTerm> {
            const WeightFunction* weight_function,
            double* const* gradients) const;
 
-  const ShapeNetwork* network_;
-  Eigen::Matrix3Xd points_;
   Eigen::MatrixXd body_pose_;
-  double weight_;
-  std::vector<int> sizes_;
 };
 
 // r_s = weight (w(x_s) - w_s) (num_bones residuals per sample): the skinning
 // network reproduces target weights: the body model's at its canonical
 // vertices, or one-hot weights at the joints (SNARF's bootstrap, without which
 // training diverges).
-class SkinningWeightTerm : public FusedResidualTerm<SkinningWeightTerm> {
+class SkinningWeightTerm
+    : public CanonicalTerm<SkinningWeightTerm, SkinningNetwork> {
  public:
   SkinningWeightTerm(const SkinningNetwork* network,
                      Eigen::Matrix3Xd points,
                      Eigen::MatrixXd target_weights,  // num_bones x N.
                      double weight);
 
-  int num_samples() const override { return static_cast<int>(points_.cols()); }
   int residuals_per_sample() const override { return network_->num_bones(); }
-  const std::vector<int>& parameter_block_sizes() const override {
-    return sizes_;
-  }
 
  private:
   friend class FusedResidualTerm<SkinningWeightTerm>;
@@ -110,11 +140,7 @@ class SkinningWeightTerm : public FusedResidualTerm<SkinningWeightTerm> {
            const WeightFunction* weight_function,
            double* const* gradients) const;
 
-  const SkinningNetwork* network_;
-  Eigen::Matrix3Xd points_;
   Eigen::MatrixXd target_weights_;
-  double weight_;
-  std::vector<int> sizes_;
 };
 
 }  // namespace pina

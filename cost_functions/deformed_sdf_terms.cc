@@ -314,115 +314,30 @@ void SdfBackward(const DeformedAvatarModel& model,
   }
 }
 
-// Both SDF terms: r_s = weight (SDF(x_s) - target_s), target null for zero.
-template <typename ResolveWeightsFunction>
-bool RunSdfTerm(const DeformedAvatarModel& model,
-                const Eigen::Matrix3Xd& points,
-                const Eigen::VectorXd* targets,
-                double weight,
-                double const* const* parameters,
-                int begin,
-                int end,
-                double* residuals,
-                const double* residual_weights,
-                const ResidualTerm::WeightFunction* weight_function,
-                double* const* gradients,
-                const ResolveWeightsFunction& resolve_weights,
-                int* num_without_root) {
+// The forward pass of both SDF terms over [begin, end) and their residuals
+// r_s = weight (SDF(x_s) - target_s) (targets empty for 0; 0 for a sample
+// without a root); returns the number of samples without a root.
+int SdfForward(const DeformedAvatarModel& model,
+               const Eigen::Matrix3Xd& points,
+               const Eigen::VectorXd& targets,
+               double weight,
+               double const* const* parameters,
+               int begin,
+               int end,
+               const WantedGradients& wanted,
+               DeformedForward* forward,
+               double* residuals) {
   const int count = end - begin;
-  const WantedGradients wanted =
-      Wanted(residual_weights, weight_function, gradients);
-  DeformedForward forward;
-  RunForward(model, points, parameters, begin, end, wanted, false, &forward);
+  RunForward(model, points, parameters, begin, end, wanted, false, forward);
   Eigen::Map<Eigen::VectorXd> r(residuals, count);
   r.setZero();
-  for (int m = 0; m < forward.roots.size(); ++m) {
-    const int s = forward.roots.sample[m];
-    const double target = targets != nullptr ? (*targets)[begin + s] : 0.0;
-    r[s] = weight * (forward.values(0, m) - target);
-  }
-  *num_without_root = count - forward.roots.size();
-  std::vector<double> storage;
-  const double* weights = resolve_weights(residuals, count, &storage);
-  if (weights != nullptr && wanted.any()) {
-    SdfBackward(model, parameters, weight, weights, forward, gradients);
-  }
-  return r.allFinite();
-}
-
-// Per-sample rows of both SDF terms for the pose (72) and translation (3)
-// blocks in one batched pass: d r_s = weight (grad f(x_c*)^T dx_c*/d(pose, t) +
-// d f / d(body pose)). The pose-conditioning part needs per-sample pose
-// gradients, so the shape network runs once more with the pose repeated per
-// root.
-bool SdfPoseJacobians(const DeformedAvatarModel& model,
-                      const Eigen::Matrix3Xd& points,
-                      const Eigen::VectorXd* targets,
-                      double weight,
-                      double const* const* parameters,
-                      int begin,
-                      int end,
-                      double* residuals,
-                      double* const* jacobians,
-                      int* num_without_root) {
-  const int count = end - begin;
-  WantedGradients wanted;
-  wanted.block[kPoseBlock] = jacobians[kPoseBlock] != nullptr;
-  wanted.block[kTranslationBlock] = jacobians[kTranslationBlock] != nullptr;
-  DeformedForward forward;
-  RunForward(model, points, parameters, begin, end, wanted, false, &forward);
-  Eigen::Map<Eigen::VectorXd> r(residuals, count);
-  r.setZero();
-  const Roots& roots = forward.roots;
+  const Roots& roots = forward->roots;
   for (int m = 0; m < roots.size(); ++m) {
     const int s = roots.sample[m];
-    const double target = targets != nullptr ? (*targets)[begin + s] : 0.0;
-    r[s] = weight * (forward.values(0, m) - target);
+    const double target = targets.size() > 0 ? targets[begin + s] : 0.0;
+    r[s] = weight * (forward->values(0, m) - target);
   }
-  *num_without_root = count - roots.size();
-  if (!wanted.pose() || roots.size() == 0) return r.allFinite();
-
-  Eigen::MatrixXd body_pose_rows;  // 69 x M: d f / d(body pose) per root.
-  if (wanted.block[kPoseBlock] && forward.frame.body_pose.size() > 0) {
-    const Eigen::MatrixXd repeated =
-        forward.frame.body_pose.replicate(1, roots.size());
-    ShapeNetwork::Workspace workspace;
-    Eigen::MatrixXd values;
-    model.shape->Values(parameters[kShapeBlock],
-                        roots.canonical,
-                        repeated,
-                        &values,
-                        &workspace);
-    model.shape->Backward(parameters[kShapeBlock],
-                          workspace,
-                          Eigen::MatrixXd::Ones(1, roots.size()),
-                          Eigen::MatrixXd(),
-                          nullptr,
-                          nullptr,
-                          &body_pose_rows);
-  }
-  ParallelFor(0, roots.size(), [&](int64_t m) {
-    const int s = roots.sample[m];
-    const Eigen::Matrix<double, 1, kNumPoseVariables> row =
-        weight * forward.spatial_gradients.col(m).transpose() *
-        RootPoseJacobian(roots.linearizations[m],
-                         *forward.frame.bone_jacobians);
-    if (jacobians[kPoseBlock] != nullptr) {
-      Eigen::Map<Eigen::Matrix<double, 1, kNumPoseParameters>> pose_row(
-          jacobians[kPoseBlock] + static_cast<size_t>(s) * kNumPoseParameters);
-      pose_row = row.head<kNumPoseParameters>();
-      if (body_pose_rows.size() > 0) {
-        pose_row.tail<kBodyPoseDim>() +=
-            weight * body_pose_rows.col(m).transpose();
-      }
-    }
-    if (jacobians[kTranslationBlock] != nullptr) {
-      Eigen::Map<Eigen::Matrix<double, 1, 3>>(jacobians[kTranslationBlock] +
-                                              3 * static_cast<size_t>(s)) =
-          row.tail<3>();
-    }
-  });
-  return r.allFinite();
+  return count - roots.size();
 }
 
 // Shortest |sum_i w_i R_i grad f| that still has a direction.
@@ -448,131 +363,135 @@ void CheckDeformedAvatarModel(const DeformedAvatarModel& model) {
   CHECK_GE(model.newton_steps, 0);
 }
 
-OnSurfaceSdfTerm::OnSurfaceSdfTerm(const DeformedAvatarModel& model,
-                                   Eigen::Matrix3Xd points,
-                                   double weight)
-    : DeformedTerm(model, std::move(points), weight) {}
+DeformedSdfTerm::DeformedSdfTerm(const DeformedAvatarModel& model,
+                                 Eigen::Matrix3Xd points,
+                                 Eigen::VectorXd targets,
+                                 double weight)
+    : DeformedTerm(model, std::move(points), weight),
+      targets_(std::move(targets)) {}
 
-bool OnSurfaceSdfTerm::Run(double const* const* parameters,
-                           int begin,
-                           int end,
-                           double* residuals,
-                           const double* residual_weights,
-                           const WeightFunction* weight_function,
-                           double* const* gradients) const {
-  int without_root = 0;
-  const bool ok = RunSdfTerm(
-      model_,
-      points_,
-      nullptr,
-      weight_,
-      parameters,
-      begin,
-      end,
-      residuals,
-      residual_weights,
-      weight_function,
-      gradients,
-      [&](const double* r, size_t size, std::vector<double>* storage) {
-        return ResolveWeights(
-            r, size, residual_weights, weight_function, storage);
-      },
-      &without_root);
-  set_num_without_root(without_root);
-  return ok;
+bool DeformedSdfTerm::Run(double const* const* parameters,
+                          int begin,
+                          int end,
+                          double* residuals,
+                          const double* residual_weights,
+                          const WeightFunction* weight_function,
+                          double* const* gradients) const {
+  const int count = end - begin;
+  const WantedGradients wanted =
+      Wanted(residual_weights, weight_function, gradients);
+  DeformedForward forward;
+  set_num_without_root(SdfForward(model_,
+                                  points_,
+                                  targets_,
+                                  weight_,
+                                  parameters,
+                                  begin,
+                                  end,
+                                  wanted,
+                                  &forward,
+                                  residuals));
+  std::vector<double> storage;
+  const double* weights = ResolveWeights(
+      residuals, count, residual_weights, weight_function, &storage);
+  if (weights != nullptr && wanted.any()) {
+    SdfBackward(model_, parameters, weight_, weights, forward, gradients);
+  }
+  return Eigen::Map<const Eigen::VectorXd>(residuals, count).allFinite();
 }
 
-bool OnSurfaceSdfTerm::EvaluateJacobians(double const* const* parameters,
-                                         int begin,
-                                         int end,
-                                         double* residuals,
-                                         double* const* jacobians) const {
+// Per-sample rows for the pose (72) and translation (3) blocks in one batched
+// pass: d r_s = weight (grad f(x_c*)^T dx_c*/d(pose, t) + d f / d(body pose)).
+// The pose-conditioning part needs per-sample pose gradients, so the shape
+// network runs once more with the pose repeated per root.
+bool DeformedSdfTerm::EvaluateJacobians(double const* const* parameters,
+                                        int begin,
+                                        int end,
+                                        double* residuals,
+                                        double* const* jacobians) const {
   if (jacobians[kShapeBlock] != nullptr ||
       jacobians[kSkinningBlock] != nullptr) {
     return ResidualTerm::EvaluateJacobians(
         parameters, begin, end, residuals, jacobians);
   }
-  int without_root = 0;
-  const bool ok = SdfPoseJacobians(model_,
-                                   points_,
-                                   nullptr,
-                                   weight_,
-                                   parameters,
-                                   begin,
-                                   end,
-                                   residuals,
-                                   jacobians,
-                                   &without_root);
-  set_num_without_root(without_root);
-  return ok;
+  const int count = end - begin;
+  WantedGradients wanted;
+  wanted.block[kPoseBlock] = jacobians[kPoseBlock] != nullptr;
+  wanted.block[kTranslationBlock] = jacobians[kTranslationBlock] != nullptr;
+  DeformedForward forward;
+  set_num_without_root(SdfForward(model_,
+                                  points_,
+                                  targets_,
+                                  weight_,
+                                  parameters,
+                                  begin,
+                                  end,
+                                  wanted,
+                                  &forward,
+                                  residuals));
+  const Eigen::Map<const Eigen::VectorXd> r(residuals, count);
+  const Roots& roots = forward.roots;
+  if (!wanted.pose() || roots.size() == 0) return r.allFinite();
+
+  Eigen::MatrixXd body_pose_rows;  // 69 x M: d f / d(body pose) per root.
+  if (wanted.block[kPoseBlock] && forward.frame.body_pose.size() > 0) {
+    const Eigen::MatrixXd repeated =
+        forward.frame.body_pose.replicate(1, roots.size());
+    ShapeNetwork::Workspace workspace;
+    Eigen::MatrixXd values;
+    model_.shape->Values(parameters[kShapeBlock],
+                         roots.canonical,
+                         repeated,
+                         &values,
+                         &workspace);
+    model_.shape->Backward(parameters[kShapeBlock],
+                           workspace,
+                           Eigen::MatrixXd::Ones(1, roots.size()),
+                           Eigen::MatrixXd(),
+                           nullptr,
+                           nullptr,
+                           &body_pose_rows);
+  }
+  ParallelFor(0, roots.size(), [&](int64_t m) {
+    const int s = roots.sample[m];
+    const Eigen::Matrix<double, 1, kNumPoseVariables> row =
+        weight_ * forward.spatial_gradients.col(m).transpose() *
+        RootPoseJacobian(roots.linearizations[m],
+                         *forward.frame.bone_jacobians);
+    if (jacobians[kPoseBlock] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 1, kNumPoseParameters>> pose_row(
+          jacobians[kPoseBlock] + static_cast<size_t>(s) * kNumPoseParameters);
+      pose_row = row.head<kNumPoseParameters>();
+      if (body_pose_rows.size() > 0) {
+        pose_row.tail<kBodyPoseDim>() +=
+            weight_ * body_pose_rows.col(m).transpose();
+      }
+    }
+    if (jacobians[kTranslationBlock] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 1, 3>>(jacobians[kTranslationBlock] +
+                                              3 * static_cast<size_t>(s)) =
+          row.tail<3>();
+    }
+  });
+  return r.allFinite();
 }
+
+OnSurfaceSdfTerm::OnSurfaceSdfTerm(const DeformedAvatarModel& model,
+                                   Eigen::Matrix3Xd points,
+                                   double weight)
+    : DeformedSdfTerm(model, std::move(points), Eigen::VectorXd(), weight) {}
 
 OffSurfaceSdfTerm::OffSurfaceSdfTerm(const DeformedAvatarModel& model,
                                      Eigen::Matrix3Xd points,
                                      Eigen::VectorXd body_sdf,
                                      double weight)
-    : DeformedTerm(model, std::move(points), weight),
-      body_sdf_(std::move(body_sdf)) {
-  PINA_INPUT_CHECK(body_sdf_.size() == points_.cols(),
+    : DeformedSdfTerm(model, std::move(points), std::move(body_sdf), weight) {
+  PINA_INPUT_CHECK(targets().size() == points_.cols(),
                    "OffSurfaceSdfTerm expects one body SDF value per point: ",
                    points_.cols(),
                    " points, ",
-                   body_sdf_.size(),
+                   targets().size(),
                    " values");
-}
-
-bool OffSurfaceSdfTerm::Run(double const* const* parameters,
-                            int begin,
-                            int end,
-                            double* residuals,
-                            const double* residual_weights,
-                            const WeightFunction* weight_function,
-                            double* const* gradients) const {
-  int without_root = 0;
-  const bool ok = RunSdfTerm(
-      model_,
-      points_,
-      &body_sdf_,
-      weight_,
-      parameters,
-      begin,
-      end,
-      residuals,
-      residual_weights,
-      weight_function,
-      gradients,
-      [&](const double* r, size_t size, std::vector<double>* storage) {
-        return ResolveWeights(
-            r, size, residual_weights, weight_function, storage);
-      },
-      &without_root);
-  set_num_without_root(without_root);
-  return ok;
-}
-
-bool OffSurfaceSdfTerm::EvaluateJacobians(double const* const* parameters,
-                                          int begin,
-                                          int end,
-                                          double* residuals,
-                                          double* const* jacobians) const {
-  if (jacobians[kShapeBlock] != nullptr ||
-      jacobians[kSkinningBlock] != nullptr) {
-    return ResidualTerm::EvaluateJacobians(
-        parameters, begin, end, residuals, jacobians);
-  }
-  int without_root = 0;
-  const bool ok = SdfPoseJacobians(model_,
-                                   points_,
-                                   &body_sdf_,
-                                   weight_,
-                                   parameters,
-                                   begin,
-                                   end,
-                                   residuals,
-                                   jacobians,
-                                   &without_root);
-  set_num_without_root(without_root);
-  return ok;
 }
 
 SurfaceNormalTerm::SurfaceNormalTerm(const DeformedAvatarModel& model,

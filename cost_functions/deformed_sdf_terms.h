@@ -117,17 +117,11 @@ class DeformedTerm : public FusedResidualTerm<Derived> {
   mutable std::atomic<int> num_without_root_{0};
 };
 
-// r_s = weight * SDF(x_s): observed surface points (back-projected depth, in
-// the world / body frame) lie on the avatar's surface (eq. 9, first part). Use
-// a Ceres loss (e.g. ceres::SoftLOneLoss, or HuberLoss with a small scale) for
-// PINA's L1.
-class OnSurfaceSdfTerm : public DeformedTerm<OnSurfaceSdfTerm> {
+// The two SDF terms, r_s = weight * (SDF(x_s) - target_s): OnSurfaceSdfTerm
+// (target 0) and OffSurfaceSdfTerm (the proxy body's SDF). One residual per
+// sample.
+class DeformedSdfTerm : public DeformedTerm<DeformedSdfTerm> {
  public:
-  // points: 3 x N deformed points.
-  OnSurfaceSdfTerm(const DeformedAvatarModel& model,
-                   Eigen::Matrix3Xd points,
-                   double weight);
-
   int residuals_per_sample() const override { return 1; }
   // Rows for the pose and translation blocks alone come from one batched pass
   // (u^T dx_c*/d(pose, t) and the pose-conditioning gradient per sample); rows
@@ -138,8 +132,16 @@ class OnSurfaceSdfTerm : public DeformedTerm<OnSurfaceSdfTerm> {
                          double* residuals,
                          double* const* jacobians) const override;
 
+ protected:
+  // points: 3 x N deformed points; targets: N values, or empty for 0.
+  DeformedSdfTerm(const DeformedAvatarModel& model,
+                  Eigen::Matrix3Xd points,
+                  Eigen::VectorXd targets,
+                  double weight);
+  const Eigen::VectorXd& targets() const { return targets_; }
+
  private:
-  friend class FusedResidualTerm<OnSurfaceSdfTerm>;
+  friend class FusedResidualTerm<DeformedSdfTerm>;
   bool Run(double const* const* parameters,
            int begin,
            int end,
@@ -147,11 +149,25 @@ class OnSurfaceSdfTerm : public DeformedTerm<OnSurfaceSdfTerm> {
            const double* residual_weights,
            const WeightFunction* weight_function,
            double* const* gradients) const;
+
+  Eigen::VectorXd targets_;  // Empty: all 0.
+};
+
+// r_s = weight * SDF(x_s): observed surface points (back-projected depth, in
+// the world / body frame) lie on the avatar's surface (eq. 9, first part). Use
+// a Ceres loss (e.g. ceres::SoftLOneLoss, or HuberLoss with a small scale) for
+// PINA's L1.
+class OnSurfaceSdfTerm : public DeformedSdfTerm {
+ public:
+  // points: 3 x N deformed points.
+  OnSurfaceSdfTerm(const DeformedAvatarModel& model,
+                   Eigen::Matrix3Xd points,
+                   double weight);
 };
 
 // r_s = weight * (SDF(x_s) - SDF_body(x_s)): off-surface points take the proxy
 // body's signed distance (eq. 10).
-class OffSurfaceSdfTerm : public DeformedTerm<OffSurfaceSdfTerm> {
+class OffSurfaceSdfTerm : public DeformedSdfTerm {
  public:
   // points: 3 x N deformed points; body_sdf: N. InputError when the sizes
   // differ.
@@ -160,28 +176,7 @@ class OffSurfaceSdfTerm : public DeformedTerm<OffSurfaceSdfTerm> {
                     Eigen::VectorXd body_sdf,
                     double weight);
 
-  int residuals_per_sample() const override { return 1; }
-  const Eigen::VectorXd& body_sdf() const { return body_sdf_; }
-  // Rows for the pose and translation blocks alone come from one batched pass
-  // (u^T dx_c*/d(pose, t) and the pose-conditioning gradient per sample); rows
-  // for network weights fall back to per-sample VJPs.
-  bool EvaluateJacobians(double const* const* parameters,
-                         int begin,
-                         int end,
-                         double* residuals,
-                         double* const* jacobians) const override;
-
- private:
-  friend class FusedResidualTerm<OffSurfaceSdfTerm>;
-  bool Run(double const* const* parameters,
-           int begin,
-           int end,
-           double* residuals,
-           const double* residual_weights,
-           const WeightFunction* weight_function,
-           double* const* gradients) const;
-
-  Eigen::VectorXd body_sdf_;
+  const Eigen::VectorXd& body_sdf() const { return targets(); }
 };
 
 // r_s = weight * (n_obs,s - n_d(x_s)) with n_d = normalize(sum_i w_i(x_c*) R_i

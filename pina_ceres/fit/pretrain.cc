@@ -158,11 +158,8 @@ SkinningKlTerm::SkinningKlTerm(const SkinningNetwork* network,
                                Eigen::Matrix3Xd points,
                                Eigen::MatrixXd target_weights,
                                double weight)
-    : network_(network),
-      points_(std::move(points)),
-      target_(std::move(target_weights)),
-      weight_(weight),
-      sizes_{network->num_parameters()} {
+    : CanonicalTerm(network, std::move(points), weight),
+      target_(std::move(target_weights)) {
   CHECK_EQ(target_.cols(), points_.cols());
   CHECK_EQ(target_.rows(), network->num_bones());
   entropy_.resize(target_.cols());
@@ -190,8 +187,7 @@ bool SkinningKlTerm::Run(double const* const* parameters,
   // The network's MLP directly, for a log-softmax that stays finite where a
   // weight underflows.
   Mlp::Workspace workspace;
-  const bool backward =
-      residual_weights != nullptr || weight_function != nullptr;
+  const bool backward = TakesGradient(residual_weights, weight_function);
   Eigen::MatrixXd logits;
   network_->mlp().Forward(
       parameters[0], points, &logits, backward ? &workspace : nullptr);
@@ -210,10 +206,9 @@ bool SkinningKlTerm::Run(double const* const* parameters,
     r[s] = weight_ * std::sqrt(2.0 * kl);
   }
   std::vector<double> storage;
-  residual_weights = ResolveWeights(
-      residuals, count, residual_weights, weight_function, &storage);
-  if (residual_weights == nullptr || gradients[0] == nullptr)
-    return r.allFinite();
+  residual_weights = GradientWeights(
+      residuals, count, residual_weights, weight_function, gradients, &storage);
+  if (residual_weights == nullptr) return r.allFinite();
   // d r_s / d(scaled logits) = weight^2 (w - t) / r_s. Where r_s = 0 the
   // training weight q_s = rho' r_s is 0 as well and q_s / r_s is rho' (1
   // without a loss function); a Jacobian row there (Problem path, q_s = 1)

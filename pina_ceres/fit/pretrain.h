@@ -34,6 +34,7 @@
 #include <string>
 #include <vector>
 
+#include "cost_functions/canonical_terms.h"  // CanonicalTerm.
 #include "cost_functions/residual_term.h"
 #include "pina_ceres/body/body_model.h"
 #include "pina_ceres/field/skinning_network.h"
@@ -60,18 +61,14 @@ enum class PretrainSkinningLoss {
 // (softmax of the scaled logits) and target distributions t_s (columns sum to
 // 1); cost 1/2 r^2 = weight^2 KL, 0 at a perfect fit. Its gradient with
 // respect to the scaled logits of sample s is weight^2 (w_s - t_s).
-class SkinningKlTerm : public FusedResidualTerm<SkinningKlTerm> {
+class SkinningKlTerm : public CanonicalTerm<SkinningKlTerm, SkinningNetwork> {
  public:
   SkinningKlTerm(const SkinningNetwork* network,
                  Eigen::Matrix3Xd points,
                  Eigen::MatrixXd target_weights,  // num_bones x N.
                  double weight);
 
-  int num_samples() const override { return static_cast<int>(points_.cols()); }
   int residuals_per_sample() const override { return 1; }
-  const std::vector<int>& parameter_block_sizes() const override {
-    return sizes_;
-  }
 
  private:
   friend class FusedResidualTerm<SkinningKlTerm>;
@@ -83,12 +80,8 @@ class SkinningKlTerm : public FusedResidualTerm<SkinningKlTerm> {
            const WeightFunction* weight_function,
            double* const* gradients) const;
 
-  const SkinningNetwork* network_;
-  Eigen::Matrix3Xd points_;
   Eigen::MatrixXd target_;
   Eigen::VectorXd entropy_;  // H(t_s), so that r = 0 at a perfect fit.
-  double weight_;
-  std::vector<int> sizes_;
 };
 
 // The Ceres line-search minimiser of one problem
