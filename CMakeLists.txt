@@ -15,6 +15,7 @@ option(PINA_NATIVE_ARCH "Build hot loops with -march=native (off for portable pa
 option(PINA_BUILD_TESTS "Build the unit and integration tests" ON)
 option(PINA_BUILD_TOOLS "Build the command-line tools" ON)
 option(PINA_BUILD_BENCHMARKS "Build the Google Benchmark programs in bench/" ON)
+option(PINA_WERROR "Warnings in the project's own code are errors (.ci/run turns it on)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(PinaDependencies)

@@ -9,12 +9,9 @@
 // (one single-threaded GEMM per thread). Every network run starts with one
 // untimed call, so that workspace allocation is not timed.
 //
-//   network_bench --benchmark_counters_tabular=true --benchmark_repetitions=3 \
+//   network_bench --benchmark_counters_tabular=true --benchmark_repetitions=3
 //       --benchmark_report_aggregates_only=true
 //   network_bench --benchmark_filter='Gemm|arch:0/points:4096'
-
-// GCC 12 reports false -Wmaybe-uninitialized in Eigen's AVX-512 kernels.
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 
 #include <benchmark/benchmark.h>
 

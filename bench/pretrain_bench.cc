@@ -5,7 +5,7 @@
 // Benchmark: one run is tens of seconds and the figures of interest are
 // errors, not a per-call time.
 //
-//   pretrain_bench --setups=default,lbfgs,lbfgs_scaled,ncg \
+//   pretrain_bench --setups=default,lbfgs,lbfgs_scaled,ncg
 //       --time_limits=20,40,60 --repetitions=3
 //   pretrain_bench --body_weights   (what the body's own weights look like)
 //
@@ -23,9 +23,6 @@
 //   ncg_armijo     Polak-Ribiere with an Armijo line search (Ceres allows
 //                  Armijo only for NCG and steepest descent, not (L-)BFGS).
 // Results: BENCHMARKS.md.
-
-// GCC 12 reports false -Wmaybe-uninitialized in Eigen's AVX-512 kernels.
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 
 #include <gflags/gflags.h>
 #include <glog/logging.h>

@@ -28,7 +28,7 @@ function(pina_add_module name)
       # the other (ceres::GradientChecker::ProbeResults is one: tests use central
       # differences instead). Ceres' API otherwise passes raw pointers, which is safe.
     endif()
-    target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
+    pina_project_warnings(${target})
     set_target_properties(${target} PROPERTIES
       VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
       INSTALL_RPATH "$ORIGIN")
@@ -62,5 +62,28 @@ function(pina_add_test name)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
   add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} pina_test_util GTest::gtest_main)
+  pina_project_warnings(${name})
   add_test(NAME ${name} COMMAND ${name})
+endfunction()
+
+# pina_project_warnings(TARGET): the warnings of the project's own code, for every
+# target built from it (modules, tests, tools, benchmarks, examples), and -Werror
+# with PINA_WERROR (.ci/run turns it on, so that CI fails on a new warning). The
+# third-party headers (Eigen, Ceres, glog, gflags, PCL, OpenCV, GoogleTest) are
+# SYSTEM includes (imported targets, or a module's SYSTEM PRIVATE_INCLUDES) and
+# report nothing.
+#
+# One narrow suppression, -Wno-init-self: GCC 12's AVX-512 intrinsics make undefined
+# vectors by self-initialisation (`__m256d __Y = __Y;`, _mm256_undefined_pd in
+# avxintrin.h), and where Eigen's packet code inlines them into ours GCC reports
+# them as -Wmaybe-uninitialized / -Wuninitialized (348 of the build's 355 warnings
+# with -march=native on this AVX-512 machine; GCC bug 105593, fixed in GCC 13).
+# -Wno-init-self only stops counting a variable initialised with itself as
+# uninitialised; every other use of an uninitialised value is still reported.
+function(pina_project_warnings target)
+  target_compile_options(${target} PRIVATE
+    -Wall -Wextra -Wno-unused-parameter -Wno-init-self)
+  if(PINA_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
 endfunction()

@@ -2,11 +2,6 @@
 // and refinement shared by all three, then each term's residuals and its
 // vector-Jacobian products through the networks, the pose and the roots.
 
-// GCC 12 reports false -Wmaybe-uninitialized and -Warray-bounds in Eigen's
-// AVX-512 kernels (packet paths of 3-vectors that never run).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Warray-bounds"
-
 #include "cost_functions/deformed_sdf_terms.h"
 
 #include <glog/logging.h>
@@ -571,7 +566,10 @@ bool SurfaceNormalTerm::Run(double const* const* parameters,
         -weight_ *
         Eigen::Map<const Eigen::Vector3d>(weights + 3 * roots.sample[m]);
     Vector24d d_weights;
-    normal_gradient.col(m) =
+    // head<3>: a fixed-size target, so that Eigen does not compile an
+    // 8-double packet path for the 3-row column (GCC 12 warns about it with
+    // -Warray-bounds although it never runs).
+    normal_gradient.col(m).head<3>() =
         AccumulateNormalGradients(forward.spatial_gradients.col(m),
                                   roots.linearizations[m].weights,
                                   bones,

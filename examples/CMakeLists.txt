@@ -3,6 +3,7 @@
 # pose with a fixed avatar.
 add_executable(track_pose track_pose.cc)
 target_link_libraries(track_pose PRIVATE pina_ceres)
+pina_project_warnings(track_pose)
 
 if(PINA_BUILD_TESTS)
   # End to end: a frame rendered from a pretrained avatar, tracked from a

@@ -5,8 +5,8 @@
 // point adds one on-surface residual SDF(x) (PINA eq. 9). Any other residual a
 // pipeline has (priors, keypoints, other sensors) can join the same problem.
 //
-//   track_pose --avatar=A.avatar --depth=frame.png --intrinsics=camera.json \
-//       --init_poses=poses.npz [--frame=0] [--mask=mask.png] \
+//   track_pose --avatar=A.avatar --depth=frame.png --intrinsics=camera.json
+//       --init_poses=poses.npz [--frame=0] [--mask=mask.png]
 //       --output=tracked.npz
 //
 // The poses (.npz: poses (N, 72), trans (N, 3)) are in world coordinates;

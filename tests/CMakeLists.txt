@@ -2,6 +2,7 @@
 add_library(pina_test_util STATIC test_util.cc)
 target_link_libraries(pina_test_util PUBLIC pina_ceres_util Ceres::ceres GTest::gtest)
 target_include_directories(pina_test_util PUBLIC ${PROJECT_SOURCE_DIR})
+pina_project_warnings(pina_test_util)
 
 add_test(NAME tests_package_consumer
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_consumer_test.sh

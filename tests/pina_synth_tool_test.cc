@@ -107,7 +107,7 @@ TEST(SynthTool, WritesTheSequenceLayoutWithGroundTruth) {
   const std::vector<std::string> frames = {"000000.png", "000001.png"};
   EXPECT_EQ(FileNames(JoinPath(out, "depth"), ".png"), frames);
   EXPECT_EQ(FileNames(JoinPath(out, "mask"), ".png"), frames);
-  for (const std::string& name : {"intrinsics.json",
+  for (const char* name : {"intrinsics.json",
                                   "gt_poses.npz",
                                   "init_poses.npz",
                                   "seq.flags",
@@ -225,7 +225,7 @@ TEST(SynthTool, WritesAPoseInitScenario) {
   ASSERT_EQ(result.exit_status, 0) << result.err;
   const std::string out = JoinPath(root, "out");
   // The empty frame has no person, the others do.
-  for (const std::string& name : {"000000.png", "000001.png", "000002.png"}) {
+  for (const std::string name : {"000000.png", "000001.png", "000002.png"}) {
     const Image<uint16_t> depth = ReadDepthPng(JoinPath(out, "depth/" + name));
     int person = 0;
     for (uint16_t d : depth.pixels) person += d > 0;

@@ -418,7 +418,9 @@ void ExpectSameModel(const BodyModel& a, const BodyModel& b) {
   EXPECT_EQ(a.v_template, b.v_template);  // Bit-exact.
   EXPECT_EQ(a.shapedirs, b.shapedirs);
   EXPECT_EQ(a.posedirs.size(), b.posedirs.size());
-  if (a.posedirs.size() > 0) EXPECT_EQ(a.posedirs, b.posedirs);
+  if (a.posedirs.size() > 0) {
+    EXPECT_EQ(a.posedirs, b.posedirs);
+  }
   EXPECT_EQ(a.j_regressor, b.j_regressor);
   EXPECT_EQ(a.skinning_weights, b.skinning_weights);
   EXPECT_EQ(a.parents, b.parents);

@@ -190,7 +190,7 @@ TEST(Motion, TurnInPlaceTurnsAFullCircleOnPlantedFeet) {
 TEST(Motion, A360DegreeTurnEndsFacingLikeItStarted) {
   // --turn_degrees=360 --num_frames=30 makes a full circle for every motion:
   // the last frame's root rotation is the first one's.
-  for (const std::string& name : {"walk", "turn_in_place"}) {
+  for (const char* name : {"walk", "turn_in_place"}) {
     const PoseSequence motion = MakeProceduralMotion(name, 30, 360.0);
     const Eigen::Matrix3d first =
         AxisAngleToRotation(motion.poses.front().data());

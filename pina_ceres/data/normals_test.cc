@@ -109,7 +109,9 @@ TEST(Normals, TiltedPlaneWithinTwoDegreesAndFacingTheCamera) {
       ASSERT_NEAR(normals[i].norm(), 1.0, 1e-9);
       ASSERT_GE(confidence[i], 0.0f);
       ASSERT_LE(confidence[i], 1.0f);
-      if (sigma == 0) ASSERT_GT(confidence[i], 0.99f);
+      if (sigma == 0) {
+        ASSERT_GT(confidence[i], 0.99f);
+      }
     }
   }
 }

@@ -1,7 +1,3 @@
-// GCC 12 reports false -Wmaybe-uninitialized in Eigen's AVX-512 exp/log
-// (avx512fintrin.h), instantiated by the softplus below.
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-
 #include "pina_ceres/field/mlp.h"
 
 #include <glog/logging.h>

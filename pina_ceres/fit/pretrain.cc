@@ -1,6 +1,3 @@
-// GCC 12 reports false -Wmaybe-uninitialized in Eigen's AVX-512 kernels.
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-
 #include "pina_ceres/fit/pretrain.h"
 
 #include <ceres/gradient_problem.h>

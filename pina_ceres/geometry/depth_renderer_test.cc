@@ -218,9 +218,12 @@ TEST(DepthRenderer, IcosphereRoundTripAndSilhouette) {
       covered += hit;
       inside_inner += rho < inner - margin;
       inside_outer += rho <= outer + margin;
-      if (rho < inner - margin) EXPECT_TRUE(hit) << "hole at " << u << " " << v;
-      if (rho > outer + margin)
+      if (rho < inner - margin) {
+        EXPECT_TRUE(hit) << "hole at " << u << " " << v;
+      }
+      if (rho > outer + margin) {
         EXPECT_FALSE(hit) << "outside at " << u << " " << v;
+      }
     }
   }
   EXPECT_GE(covered, inside_inner);
@@ -386,8 +389,12 @@ TEST(DepthRenderer, RotatedBoxRoundTripAndSilhouette) {
       covered += hit;
       strictly_inside += inside > 0.01;
       not_outside += inside > -0.01;
-      if (inside > 0.01) EXPECT_TRUE(hit) << "hole at " << u << " " << v;
-      if (inside < -0.01) EXPECT_FALSE(hit) << "outside at " << u << " " << v;
+      if (inside > 0.01) {
+        EXPECT_TRUE(hit) << "hole at " << u << " " << v;
+      }
+      if (inside < -0.01) {
+        EXPECT_FALSE(hit) << "outside at " << u << " " << v;
+      }
     }
   }
   EXPECT_GE(covered, strictly_inside);
