@@ -137,7 +137,7 @@ TEST(Mlp, GeometricInitialisationIsCloseToASphereSdf) {
         Eigen::Vector3d(normal(random), normal(random), normal(random))
             .normalized();
     for (int k = 0; k < num_radii; ++k) {
-      points.col(ray * num_radii + k) = 0.05 * (k + 1) * direction;
+      points.block<3, 1>(0, ray * num_radii + k) = 0.05 * (k + 1) * direction;
     }
   }
   Eigen::MatrixXd features;
@@ -207,7 +207,7 @@ TEST(Mlp, SphericalQuadratureInitialisationIsASphereSdf) {
     Eigen::VectorXd norms(n);
     for (int i = 0; i < n; ++i) {
       norms[i] = radial(random);
-      points.col(i) =
+      points.block<3, 1>(0, i) =
           norms[i] *
           Eigen::Vector3d(normal(random), normal(random), normal(random))
               .normalized();

@@ -32,8 +32,10 @@ struct ShapeNetworkOptions {
   //   5 x 256, skip 3:  49 us / 157 us per point,
   //   4 x 128, skip 2:  15 us /  43 us per point;
   // two threads are up to 2x faster when both cores are free.
-  std::vector<int> hidden_widths = {256, 256, 256, 256, 256, 256, 256, 256};
-  std::vector<int> skip_layers = {4};
+  // Not brace lists: GCC 12 with AVX-512 mis-handles constexpr initializer
+  // lists of default member initialisers (-Wmaybe-uninitialized).
+  std::vector<int> hidden_widths = std::vector<int>(8, 256);
+  std::vector<int> skip_layers = std::vector<int>(1, 4);
   int num_frequencies = 6;  // Positional-encoding frequencies.
   bool pose_conditioning = true;
   double softplus_beta = 100.0;

@@ -32,7 +32,8 @@ TEST(EikonalResidual, VanishesForAnExactSphereSdfOnly) {
       gradients(j, n) = (sphere(plus) - sphere(minus)) / 2e-6;
     }
     // Not an SDF: f = |x - c|^2 - r^2 has the same zero set.
-    squared_gradients.col(n) = 2.0 * (points.col(n) - center);
+    squared_gradients.block<3, 1>(0, n) =
+        2.0 * (points.block<3, 1>(0, n) - center);
   }
   const Eigen::VectorXd residual = EikonalResidual(gradients);
   ASSERT_EQ(residual.size(), 50);
@@ -285,8 +286,8 @@ TEST(ShapeNetwork, GeometricInitialisationOfTheDefaultNetwork) {
   const Eigen::MatrixXd directions = RandomMatrix(3, num_rays, 1.0, 3);
   for (int r = 0; r < num_rays; ++r) {
     const Eigen::Vector3d u = directions.col(r).normalized();
-    points.col(r) = 0.15 * u;            // Inside.
-    points.col(num_rays + r) = 0.9 * u;  // Outside.
+    points.block<3, 1>(0, r) = 0.15 * u;            // Inside.
+    points.block<3, 1>(0, num_rays + r) = 0.9 * u;  // Outside.
   }
   Eigen::MatrixXd values, gradients, other_values, other_gradients;
   network.ValuesAndGradients(parameters.data(),

@@ -104,7 +104,10 @@ bool PointDistanceCost::ResidualOf(const Eigen::Vector3d& q,
   const Eigen::Vector3d r = metric_ * (q - target_);
   // metric_ row 0 is weight * n^T, so r[0] = -weight * d.
   const double scale = num_residuals() == 1 && r[0] < 0 ? outside_weight_ : 1.0;
-  for (int i = 0; i < num_residuals(); ++i) residuals[i] = scale * r[i];
+  // At most 3 rows (a bound GCC cannot see from num_residuals()).
+  for (int i = 0; i < std::min(num_residuals(), 3); ++i) {
+    residuals[i] = scale * r[i];
+  }
   if (dr_dq != nullptr) *dr_dq = scale * metric_;
   return true;
 }

@@ -21,7 +21,7 @@ TriangleMesh Wall(double distance, double tilt_degrees) {
   const Eigen::Vector3d normal(std::sin(tilt), 0, -std::cos(tilt));
   const Eigen::Vector3d origin(0, 0, distance);
   TriangleMesh mesh;
-  for (const Eigen::Vector2d corner :
+  for (const Eigen::Vector2d& corner :
        {Eigen::Vector2d(-2, -2),
         Eigen::Vector2d(kCamera.width + 1, -2),
         Eigen::Vector2d(kCamera.width + 1, kCamera.height + 1),
