@@ -562,10 +562,98 @@ FramePose BodyFitter::AutomaticStart(const FrameObservation& frame,
   return AutomaticStartCandidates(frame, body_pose, betas).front().first;
 }
 
+std::vector<Eigen::Vector3d> BodyFitter::StartPlacements(
+    const FrameObservation& frame,
+    const FramePose& oriented,
+    const BetasVector& betas) const {
+  CHECK(frame.usable());
+  const Eigen::Isometry3d world_from_cam = cam_from_world_.inverse();
+  const Eigen::Vector3d up =
+      (world_from_cam.linear() * Eigen::Vector3d(0, -1, 0)).normalized();
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  double cloud_top = -std::numeric_limits<double>::infinity();
+  double cloud_bottom = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& p : frame.points) {
+    centroid += p;
+    cloud_top = std::max(cloud_top, p.dot(up));
+    cloud_bottom = std::min(cloud_bottom, p.dot(up));
+  }
+  centroid /= frame.points.size();
+  // The visible surface lies in front of the body's axis.
+  const Eigen::Vector3d view =
+      frame.whole_surface
+          ? Eigen::Vector3d::Zero()
+          : Eigen::Vector3d(
+                (centroid - world_from_cam.translation()).normalized());
+
+  BodyState state;
+  const Eigen::Vector3d no_translation = Eigen::Vector3d::Zero();
+  ComputeBodyState(fit_model_,
+                   oriented.pose.data(),
+                   no_translation.data(),
+                   betas.data(),
+                   false,
+                   &state);
+  double body_top = -std::numeric_limits<double>::infinity();
+  double body_bottom = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& v : PosedVertices(fit_model_, state)) {
+    body_top = std::max(body_top, v.dot(up));
+    body_bottom = std::min(body_bottom, v.dot(up));
+  }
+  const Eigen::Vector3d centred = centroid + 0.08 * view - state.joint[0];
+  std::vector<Eigen::Vector3d> placements = {centred};
+  const double body_height = body_top - body_bottom;
+  if (cloud_top - cloud_bottom < 0.8 * body_height) {
+    // Legs out of view, or a standing pose for a crouch: the head at the
+    // cloud's top.
+    placements.push_back(centred +
+                         (cloud_top - (body_top + centred.dot(up))) * up);
+  } else {
+    // The whole body in view: the feet on the cloud's bottom (a squat's
+    // pelvis is far below the cloud's centroid).
+    const double drop = cloud_bottom - (body_bottom + centred.dot(up));
+    if (std::abs(drop) > 0.03) placements.push_back(centred + drop * up);
+  }
+  return placements;
+}
+
+std::vector<std::pair<FramePose, double>> BodyFitter::ShortFits(
+    const FrameObservation& frame,
+    const std::vector<FramePose>& starts,
+    const std::vector<std::string>& labels,
+    const BetasVector& betas,
+    int first_margin_iteration,
+    bool fit_shape) const {
+  CHECK_EQ(starts.size(), labels.size());
+  std::vector<std::pair<FramePose, double>> fitted(starts.size());
+  ParallelFor(0, static_cast<int64_t>(starts.size()), [&](int64_t c) {
+    FramePose candidate = starts[c];
+    BetasVector candidate_betas = betas;
+    FitFrame(frame,
+             {},
+             options_.search_outer_iterations,
+             options_.search_inner_iterations,
+             first_margin_iteration,
+             fit_shape,
+             1,
+             &candidate,
+             &candidate_betas);
+    const double score = Assess(frame, candidate, candidate_betas).score;
+    if (options_.verbose) {
+      VLOG(1) << frame.name << ": start " << labels[c] << " (translation "
+              << starts[c].translation.transpose() << "), score " << 1e3 * score
+              << " mm";
+    }
+    fitted[c] = {candidate, score};
+  });
+  return fitted;
+}
+
 std::vector<std::pair<FramePose, double>> BodyFitter::AutomaticStartCandidates(
     const FrameObservation& frame,
     const PoseVector& body_pose,
-    const BetasVector& betas) const {
+    const BetasVector& betas,
+    bool with_library) const {
   CHECK(frame.usable());
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const Eigen::Vector3d& p : frame.points) centroid += p;
@@ -573,15 +661,10 @@ std::vector<std::pair<FramePose, double>> BodyFitter::AutomaticStartCandidates(
   const Eigen::Isometry3d world_from_cam = cam_from_world_.inverse();
   const Eigen::Vector3d up =
       (world_from_cam.linear() * Eigen::Vector3d(0, -1, 0)).normalized();
-  const Eigen::Vector3d view =
-      frame.whole_surface
-          ? Eigen::Vector3d::Zero()
-          : Eigen::Vector3d(
-                (centroid - world_from_cam.translation()).normalized());
   Eigen::Vector3d forward =
       frame.whole_surface
           ? -(world_from_cam.linear() * Eigen::Vector3d::UnitZ())
-          : Eigen::Vector3d(-view);
+          : Eigen::Vector3d(world_from_cam.translation() - centroid);
   forward -= forward.dot(up) * up;
   if (forward.norm() < 1e-6) forward = up.unitOrthogonal();
   forward.normalize();
@@ -589,71 +672,116 @@ std::vector<std::pair<FramePose, double>> BodyFitter::AutomaticStartCandidates(
   facing.col(0) = up.cross(forward);
   facing.col(1) = up;
   facing.col(2) = forward;
-
-  BodyState rest_state;
-  PoseVector zero = PoseVector::Zero();
-  const Eigen::Vector3d no_translation = Eigen::Vector3d::Zero();
-  ComputeBodyState(fit_model_,
-                   zero.data(),
-                   no_translation.data(),
-                   betas.data(),
-                   false,
-                   &rest_state);
-  const Eigen::Vector3d pelvis = rest_state.joint[0];
-  // Placements: the visible surface lies in front of the body's axis; when
-  // the cloud is shorter than the body (legs out of view), its top is the
-  // top of the head.
-  std::vector<Eigen::Vector3d> placements = {centroid + 0.08 * view - pelvis};
-  double cloud_top = -std::numeric_limits<double>::infinity();
-  double cloud_bottom = std::numeric_limits<double>::infinity();
-  for (const Eigen::Vector3d& p : frame.points) {
-    cloud_top = std::max(cloud_top, p.dot(up));
-    cloud_bottom = std::min(cloud_bottom, p.dot(up));
-  }
-  double body_top = -std::numeric_limits<double>::infinity();
-  double body_bottom = std::numeric_limits<double>::infinity();
-  for (int v = 0; v < fit_model_.num_vertices(); ++v) {
-    const double height = fit_model_.ShapedVertex(v, betas.data()).y();
-    body_top = std::max(body_top, height);
-    body_bottom = std::min(body_bottom, height);
-  }
-  if (cloud_top - cloud_bottom < 0.8 * (body_top - body_bottom)) {
-    Eigen::Vector3d top_aligned = placements[0];
-    top_aligned += (cloud_top - (top_aligned.dot(up) + body_top)) * up;
-    placements.push_back(top_aligned);
-  }
-
-  const int yaws = std::max(1, options_.num_yaw_candidates);
-  const int count = yaws * static_cast<int>(placements.size());
-  std::vector<std::pair<FramePose, double>> candidates(count);
-  ParallelFor(0, count, [&](int64_t c) {
-    const int k = static_cast<int>(c % yaws);
-    const double yaw = 2.0 * M_PI * k / yaws;
+  const auto oriented = [&](const PoseVector& pose, double yaw) {
     const Eigen::AngleAxisd orientation(
         Eigen::AngleAxisd(yaw, up).toRotationMatrix() * facing);
-    FramePose candidate;
-    candidate.pose = body_pose;
-    candidate.pose.head<3>() = orientation.angle() * orientation.axis();
-    candidate.translation = placements[c / yaws];
-    BetasVector candidate_betas = betas;
-    FitFrame(frame,
-             {},
-             options_.search_outer_iterations,
-             options_.search_inner_iterations,
-             options_.search_outer_iterations,
-             false,
-             1,
-             &candidate,
-             &candidate_betas);
-    const double score = Assess(frame, candidate, betas).score;
-    // A mesh has no camera to face.
-    const double bias = frame.whole_surface ? 1.0 : FacingBias(candidate);
-    if (options_.verbose) {
-      VLOG(1) << frame.name << ": start yaw " << yaw * 180 / M_PI
-              << " deg, placement " << c / yaws << ", score " << score;
+    FramePose start;
+    start.pose = pose;
+    start.pose.head<3>() = orientation.angle() * orientation.axis();
+    return start;
+  };
+  // Short fits of `starts` in parallel, scored with the facing bias (a mesh
+  // has no camera to face).
+  const auto fit = [&](const std::vector<FramePose>& starts,
+                       const std::vector<std::string>& labels) {
+    std::vector<std::pair<FramePose, double>> fitted =
+        ShortFits(frame,
+                  starts,
+                  labels,
+                  betas,
+                  options_.search_outer_iterations,
+                  options_.search_fit_shape);
+    if (!frame.whole_surface) {
+      for (auto& [candidate, score] : fitted) score *= FacingBias(candidate);
     }
-    candidates[c] = {candidate, score * bias};
-  });
+    return fitted;
+  };
+
+  // The given body pose at every yaw and its placements.
+  const int yaws = std::max(1, options_.num_yaw_candidates);
+  std::vector<FramePose> starts;
+  std::vector<std::string> labels;
+  for (int k = 0; k < yaws; ++k) {
+    const double yaw = 2.0 * M_PI * k / yaws;
+    FramePose start = oriented(body_pose, yaw);
+    const std::vector<Eigen::Vector3d> placements =
+        StartPlacements(frame, start, betas);
+    for (size_t p = 0; p < placements.size(); ++p) {
+      start.translation = placements[p];
+      starts.push_back(start);
+      labels.push_back("yaw " + std::to_string(k * 360 / yaws) +
+                       " deg, placement " + std::to_string(p));
+    }
+  }
+  std::vector<std::pair<FramePose, double>> candidates = fit(starts, labels);
+  if (with_library && options_.use_pose_library) {
+    // The library's poses (a person may start in a squat or with raised
+    // arms) from the fitted orientation of the best candidate and of the
+    // best one facing the other way (the yaw grid is 45 degrees coarse, and
+    // a library pose started that far off is not pulled round), each at the
+    // candidate's fitted translation and at its own placements: 2 x 8 x up
+    // to 3 more short fits rather than every yaw.
+    std::vector<int> order(candidates.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+      return candidates[a].second < candidates[b].second;
+    });
+    const auto rotation = [&](int c) {
+      return AxisAngleToRotation(candidates[c].first.pose.data());
+    };
+    std::vector<int> anchors = {order[0]};
+    for (int c : order) {
+      if (Eigen::AngleAxisd(rotation(order[0]).transpose() * rotation(c))
+              .angle() > 120 * kDegree) {
+        anchors.push_back(c);
+        break;
+      }
+    }
+    std::vector<FramePose> library_starts;
+    std::vector<std::string> library_labels;
+    // And from the anchors' start orientations on the yaw grid.
+    for (const int anchor : anchors) {
+      for (const LibraryPose& library : PoseLibrary()) {
+        if (library.pose == body_pose) continue;
+        FramePose start = starts[anchor];
+        start.pose.tail<kNumBodyPoseParameters>() =
+            library.pose.tail<kNumBodyPoseParameters>();
+        const std::vector<Eigen::Vector3d> placements =
+            StartPlacements(frame, start, betas);
+        for (size_t p = 0; p < placements.size(); ++p) {
+          start.translation = placements[p];
+          library_starts.push_back(start);
+          library_labels.push_back(library.name + " at " + labels[anchor] +
+                                   "'s yaw, placement " + std::to_string(p));
+        }
+      }
+    }
+    for (const int anchor : anchors) {
+      for (const LibraryPose& library : PoseLibrary()) {
+        if (library.pose == body_pose) continue;
+        FramePose start = candidates[anchor].first;
+        start.pose.tail<kNumBodyPoseParameters>() =
+            library.pose.tail<kNumBodyPoseParameters>();
+        const std::string label =
+            library.name + " at the fit of " + labels[anchor];
+        library_starts.push_back(start);
+        library_labels.push_back(label);
+        const Eigen::Vector3d fitted = start.translation;
+        const std::vector<Eigen::Vector3d> placements =
+            StartPlacements(frame, start, betas);
+        for (size_t p = 0; p < placements.size(); ++p) {
+          if ((placements[p] - fitted).norm() <= 0.03) continue;
+          start.translation = placements[p];
+          library_starts.push_back(start);
+          library_labels.push_back(label + ", placement " + std::to_string(p));
+        }
+      }
+    }
+    const std::vector<std::pair<FramePose, double>> library_candidates =
+        fit(library_starts, library_labels);
+    candidates.insert(
+        candidates.end(), library_candidates.begin(), library_candidates.end());
+  }
   std::stable_sort(
       candidates.begin(), candidates.end(), [](const auto& a, const auto& b) {
         return a.second < b.second;
@@ -895,40 +1023,43 @@ bool BodyFitter::Recover(const FrameObservation& frame,
                          bool with_automatic_start,
                          std::pair<FramePose, FrameAssessment>* current) const {
   // Starts at the tracked placement: the natural pose and the library.
+  // Each also placed for its own extent (StartPlacements: a squat's pelvis
+  // is lower than a standing pose's) when that moves it by more than 3 cm.
   std::vector<FramePose> starts;
-  std::vector<std::string> labels = {"the natural pose"};
-  FramePose natural = tracked;
-  natural.pose.tail<kNumBodyPoseParameters>() =
-      NaturalPose().tail<kNumBodyPoseParameters>();
-  starts.push_back(natural);
+  std::vector<std::string> labels;
+  const auto add = [&](const PoseVector& body_pose, const std::string& label) {
+    FramePose start = tracked;
+    start.pose.tail<kNumBodyPoseParameters>() =
+        body_pose.tail<kNumBodyPoseParameters>();
+    starts.push_back(start);
+    labels.push_back(label);
+    for (const Eigen::Vector3d& placement :
+         StartPlacements(frame, start, betas)) {
+      if ((placement - tracked.translation).norm() <= 0.03) continue;
+      start.translation = placement;
+      starts.push_back(start);
+      labels.push_back(label + ", re-placed");
+    }
+  };
+  add(NaturalPose(), "the natural pose");
   if (options_.use_pose_library) {
     for (const LibraryPose& library : PoseLibrary()) {
-      FramePose start = tracked;
-      start.pose.tail<kNumBodyPoseParameters>() =
-          library.pose.tail<kNumBodyPoseParameters>();
-      starts.push_back(start);
-      labels.push_back("library pose " + library.name);
+      if (library.name != "natural") {
+        add(library.pose, "library pose " + library.name);
+      }
     }
   }
-  std::vector<std::pair<FramePose, double>> candidates(starts.size());
-  ParallelFor(0, static_cast<int64_t>(starts.size()), [&](int64_t s) {
-    FramePose pose = starts[s];
-    BetasVector scratch = betas;
-    FitFrame(frame,
-             {},
-             options_.search_outer_iterations,
-             options_.search_inner_iterations,
-             1,
-             false,
-             1,
-             &pose,
-             &scratch);
-    candidates[s] = {pose, Assess(frame, pose, betas).score};
-  });
-  // And the automatic start (all orientations) with the natural pose.
+  std::vector<std::pair<FramePose, double>> candidates =
+      ShortFits(frame, starts, labels, betas, 1, false);
+  // And the automatic start (all orientations, and the library).
   if (with_automatic_start) {
-    candidates.push_back(
-        AutomaticStartCandidates(frame, NaturalPose(), betas).front());
+    // Its candidates were scored with their own shapes and the facing
+    // bias; rescored like the others.
+    const FramePose automatic =
+        AutomaticStartCandidates(frame, NaturalPose(), betas, true)
+            .front()
+            .first;
+    candidates.push_back({automatic, Assess(frame, automatic, betas).score});
     labels.push_back("the automatic start");
   }
   const auto best = std::min_element(
@@ -1019,16 +1150,11 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
   if (first_pose != nullptr) {
     first_starts.push_back(*first_pose);
   } else {
+    // The natural pose at every yaw, then the library's poses at the best
+    // yaws (a person may start in a squat or with raised arms).
     const std::vector<std::pair<FramePose, double>> candidates =
-        AutomaticStartCandidates(frames[f0], NaturalPose(), betas);
-    // The library's poses at the best orientation and placement (a person
-    // may start in a squat or with raised arms).
-    std::pair<FramePose, FrameAssessment> best = {
-        candidates[0].first, Assess(frames[f0], candidates[0].first, betas)};
-    if (options_.use_pose_library) {
-      Recover(frames[f0], candidates[0].first, betas, false, &best);
-    }
-    first_starts.push_back(best.first);
+        AutomaticStartCandidates(frames[f0], NaturalPose(), betas, true);
+    first_starts.push_back(candidates[0].first);
     if (options_.front_back_frames > 0) {
       for (size_t c = 1; c < candidates.size(); ++c) {
         if (candidates[c].second >
@@ -1058,10 +1184,12 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
       const auto frame_start = std::chrono::steady_clock::now();
       const int f = usable[u];
       FramePose predicted = first;
+      const FramePose* previous = nullptr;  // Set when `predicted` differs.
       if (u > 0) {
         const int from = usable[last_good >= 0 ? last_good : u - 1];
         predicted = poses[from];
         if (last_good == u - 1 && u >= 2 && assessed[usable[u - 2]].valid) {
+          previous = &poses[from];
           predicted = Extrapolate(poses[usable[u - 1]],
                                   poses[usable[u - 2]],
                                   assessed[usable[u - 1]].observed);
@@ -1076,8 +1204,19 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
           u == 0 ? std::numeric_limits<double>::infinity()
                  : std::max(options_.reinit_min_rms,
                             options_.reinit_factor * rms_sum / u);
-      if (u > 0 &&
-          (!tracked.second.valid || tracked.second.fit_rms > reinit_rms)) {
+      const auto poor = [&] {
+        return u > 0 &&
+               (!tracked.second.valid || tracked.second.fit_rms > reinit_rms);
+      };
+      if (poor() && previous != nullptr) {
+        // At a turning point of the motion (the bottom of a squat) the
+        // extrapolation overshoots twice the step: the previous pose itself.
+        BetasVector scratch = *track_betas;
+        const std::pair<FramePose, FrameAssessment> again =
+            Track(frames[f], *previous, false, &scratch);
+        if (again.second.score < tracked.second.score) tracked = again;
+      }
+      if (poor()) {
         if (options_.verbose) {
           LOG(INFO) << frames[f].name << ": tracking poor (fit rms "
                     << 1e3 * tracked.second.fit_rms << " mm, limit "

@@ -119,6 +119,11 @@ struct BodyFitOptions {
   // person seen from the back must fit clearly better to be chosen (front and
   // back views of a clothed body fit almost equally well).
   double facing_bias = 0.3;
+  // The automatic start's short fits also fit the shape (each candidate its
+  // own, discarded after scoring): with the model's mean shape a person of
+  // other proportions lies partly in front of the observation in every pose,
+  // and that penalty then outweighs a missed limb (raised arms).
+  bool search_fit_shape = true;
   int search_outer_iterations = 2;
   int search_inner_iterations = 6;
   int outer_iterations = 3;
@@ -238,14 +243,24 @@ class BodyFitter {
                            const PoseVector& body_pose,
                            const BetasVector& betas) const;
   // All candidates of the automatic start after their short fits, best
-  // first by score (with the facing bias). Placements: the body's pelvis at
-  // the cloud's centre and, when the cloud is shorter than the body (legs out
-  // of view, a crouch), the body's top at the cloud's top; times
-  // num_yaw_candidates rotations about the vertical. In parallel.
+  // first by score (with the facing bias): `body_pose` at num_yaw_candidates
+  // rotations about the vertical, each at its StartPlacements; with_library,
+  // also every other PoseLibrary() pose at the best of those yaws and the
+  // best facing the other way, at its own placements. In parallel.
   std::vector<std::pair<FramePose, double>> AutomaticStartCandidates(
       const FrameObservation& frame,
       const PoseVector& body_pose,
-      const BetasVector& betas) const;
+      const BetasVector& betas,
+      bool with_library = false) const;
+  // Root translations that place `oriented` (its pose; the translation is
+  // ignored) in the frame: its pelvis at the cloud's centroid, pushed back
+  // along the view ray; and, when the cloud is shorter than 0.8 of the posed
+  // body (legs out of view, or a standing pose for a crouch), its top at the
+  // cloud's top, otherwise its lowest point on the cloud's lowest (feet on
+  // the floor: a squat), when that differs by more than 3 cm.
+  std::vector<Eigen::Vector3d> StartPlacements(const FrameObservation& frame,
+                                               const FramePose& oriented,
+                                               const BetasVector& betas) const;
   // 1 + facing_bias (1 - cos(angle)) / 2 for the angle between the body's
   // forward direction and the direction to the camera, about the vertical.
   double FacingBias(const FramePose& pose) const;
@@ -345,6 +360,16 @@ class BodyFitter {
                const BetasVector& betas,
                bool with_automatic_start,
                std::pair<FramePose, FrameAssessment>* current) const;
+  // Short fits (search_outer/inner_iterations) of every start in parallel,
+  // each with its own copy of `betas` (fitted when fit_shape); with their
+  // scores (FrameAssessment::score at the fitted shape).
+  std::vector<std::pair<FramePose, double>> ShortFits(
+      const FrameObservation& frame,
+      const std::vector<FramePose>& starts,
+      const std::vector<std::string>& labels,
+      const BetasVector& betas,
+      int first_margin_iteration,
+      bool fit_shape) const;
   int Threads(int requested) const;
 
   const BodyModel& body_;

@@ -170,6 +170,42 @@ TEST(BodyFitter, RecoversShapeCoefficientsOnCleanDepth) {
   EXPECT_LT(result.errors.mpjpe, 0.015);
 }
 
+// One frame of an overhead squat (arms raised in a V) of a person the mean
+// shape does not describe, from the automatic start: the natural pose at
+// every yaw misses the arms, so the library's poses must be tried at the best
+// yaws and placed for their own extent (a squat's pelvis is far below the
+// cloud's centre). `frame` 0 stands, 6 is the deepest squat.
+FitErrors FitOverheadSquatFrame(int frame, bool use_pose_library) {
+  SyntheticSequenceOptions sequence = SmallSequence("naked", "kinect");
+  const PoseSequence squat = MakeProceduralMotion("squat_arms_up", 12, 0);
+  sequence.poses.poses = {squat.poses[frame]};
+  sequence.poses.translations = {squat.translations[frame]};
+  sequence.betas = BetasVector::Zero();
+  sequence.betas[0] = 1.5;
+  sequence.betas[1] = -1.5;
+  sequence.betas[3] = 1.0;
+  BodyFitOptions options = FastOptions();
+  options.clothing_aware = false;
+  options.use_pose_library = use_pose_library;
+  return RunCase(sequence, options).errors;
+}
+
+// Measured: standing MPJPE 19.7 mm, wrists 21 / 15 mm; squat 37.9 mm, wrists
+// 51 / 47 mm; without the library the standing frame keeps the arms down (MPJPE
+// 260 mm). (Shoulder rotations are not compared: the twist of a raised arm
+// about its own axis barely shows in depth.)
+TEST(BodyFitter, FindsRaisedArmsAndASquatFromTheAutomaticStart) {
+  for (const int frame : {0, 6}) {
+    const FitErrors errors = FitOverheadSquatFrame(frame, true);
+    EXPECT_LT(errors.mpjpe, 0.045) << "frame " << frame;
+    for (const int wrist : {20, 21}) {
+      EXPECT_LT(errors.mean_position_error[wrist], 0.1)
+          << "frame " << frame << ", " << kJointNames[wrist];
+    }
+  }
+  EXPECT_GT(FitOverheadSquatFrame(0, false).mpjpe, 0.1);
+}
+
 // A loose garment (skirt and hair from synth/clothed_subject.h) with sensor
 // noise: the body is fitted inside the clothing.
 TEST(BodyFitter, RecoversPoseUnderALooseGarment) {

@@ -121,9 +121,16 @@ std::vector<VertexEvidence> ClassifyVisibleVertices(
   std::vector<VertexEvidence> evidence(visible.size(),
                                        VertexEvidence::kUnknown);
   if (in_front_depth != nullptr) in_front_depth->assign(visible.size(), 0.0);
+  const Eigen::Vector3d camera_center = cam_from_world.inverse().translation();
+  const bool have_normals = mesh.vertex_normals.size() == mesh.vertices.size();
   for (size_t i = 0; i < visible.size(); ++i) {
-    const Eigen::Vector3d in_camera =
-        cam_from_world * mesh.vertices[visible[i]];
+    const Eigen::Vector3d& x = mesh.vertices[visible[i]];
+    if (have_normals && options.min_facing_cosine > 0 &&
+        mesh.vertex_normals[visible[i]].dot((camera_center - x).normalized()) <
+            options.min_facing_cosine) {
+      continue;  // Grazing: unknown.
+    }
+    const Eigen::Vector3d in_camera = cam_from_world * x;
     const Eigen::Vector2d pixel = camera.Project(in_camera);
     if (frame.mask_distance != nullptr &&
         frame.mask_distance->Sample(pixel.x(), pixel.y()) >

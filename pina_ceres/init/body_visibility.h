@@ -72,6 +72,12 @@ enum class VertexEvidence { kExplained, kHidden, kInFront, kUnknown };
 struct EvidenceOptions {
   double depth_tolerance = 0.03;  // Metres along the ray (noise, thin layer).
   double mask_tolerance = 2.0;    // Pixels outside the mask still accepted.
+  // Vertices seen at a grazing angle (the cosine between their normal and
+  // the ray to the camera below this) lie on the silhouette, where one pixel
+  // of mask or a mixed depth decides their label: they are kUnknown. (With
+  // the subject's true body and pose, 8 % of the visible vertices of a
+  // Kinect-noise frame were otherwise in front.)
+  double min_facing_cosine = 0.25;
 };
 
 // Per visible vertex of `mesh` (in `visible` order) its evidence in `frame`;

@@ -94,8 +94,54 @@ TEST(BodyVisibility, TheBodyItselfIsExplained) {
   const Scene scene = MakeScene();
   const BodyEvidence evidence =
       EvidenceOf(scene, scene.body, Observe(scene, scene.body));
-  EXPECT_GT(evidence.explained_fraction(), 0.9);
+  // All but the grazing vertices (unknown, EvidenceOptions::
+  // min_facing_cosine) are explained.
+  EXPECT_GT(evidence.explained_fraction(), 0.8);
+  EXPECT_GT(evidence.explained + evidence.unknown, 0.95 * evidence.visible);
   EXPECT_LT(evidence.in_front_fraction(), 0.01);
+}
+
+// Vertices seen at a grazing angle are unknown; with the test off they are
+// labelled like the others.
+TEST(BodyVisibility, GrazingVerticesAreUnknown) {
+  const Scene scene = MakeScene();
+  const FrameObservation frame = Observe(scene, scene.body);
+  const VisibleVertices visible = FindVisibleVertices(
+      scene.body, scene.camera, scene.cam_from_world, 320, 0.02);
+  const ObservedDepthMap observed(frame, scene.camera, scene.cam_from_world);
+  const Eigen::Vector3d camera_center =
+      scene.cam_from_world.inverse().translation();
+  EvidenceOptions all;
+  all.min_facing_cosine = 0;
+  const std::vector<VertexEvidence> with =
+      ClassifyVisibleVertices(scene.body,
+                              visible.vertices,
+                              frame,
+                              observed,
+                              scene.camera,
+                              scene.cam_from_world,
+                              EvidenceOptions());
+  const std::vector<VertexEvidence> without =
+      ClassifyVisibleVertices(scene.body,
+                              visible.vertices,
+                              frame,
+                              observed,
+                              scene.camera,
+                              scene.cam_from_world,
+                              all);
+  int grazing = 0;
+  for (size_t i = 0; i < visible.vertices.size(); ++i) {
+    const int v = visible.vertices[i];
+    const double cosine = scene.body.vertex_normals[v].dot(
+        (camera_center - scene.body.vertices[v]).normalized());
+    if (cosine < EvidenceOptions().min_facing_cosine) {
+      ++grazing;
+      EXPECT_EQ(with[i], VertexEvidence::kUnknown) << "vertex " << v;
+    } else {
+      EXPECT_EQ(with[i], without[i]) << "vertex " << v;
+    }
+  }
+  EXPECT_GT(grazing, 0);
 }
 
 // A screen 15 cm in front of the legs (a wide skirt seen from the front)
