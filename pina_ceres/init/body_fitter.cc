@@ -1079,7 +1079,16 @@ bool BodyFitter::Recover(const FrameObservation& frame,
               << 1e3 * current->second.score << " -> "
               << 1e3 * recovered.second.score << " mm";
   }
-  if (recovered.second.score < current->second.score) {
+  // A turn of more than 90 degrees away from the tracked orientation (the
+  // front/back confusion of a side view, where the automatic start's bias
+  // towards facing the camera is wrong) must fit clearly better: the
+  // sequence decides, not one frame.
+  const double turn = Eigen::AngleAxisd(
+                          AxisAngleToRotation(tracked.pose.data()).transpose() *
+                          AxisAngleToRotation(recovered.first.pose.data()))
+                          .angle();
+  const double required = turn > 90 * kDegree ? 1 + options_.facing_bias : 1.0;
+  if (recovered.second.score * required < current->second.score) {
     *current = recovered;
     return true;
   }

@@ -354,7 +354,8 @@ class BodyFitter {
                                               BetasVector* betas) const;
   // Short fits from the natural pose and the pose library at `tracked`'s
   // placement (and, with_automatic_start, from the automatic start); the
-  // best fitted fully. Replaces `current` when it scores better.
+  // best fitted fully. Replaces `current` when it scores better (by a factor
+  // 1 + facing_bias when it turns the body by more than 90 degrees).
   bool Recover(const FrameObservation& frame,
                const FramePose& tracked,
                const BetasVector& betas,
