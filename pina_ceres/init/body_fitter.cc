@@ -1083,10 +1083,10 @@ bool BodyFitter::Recover(const FrameObservation& frame,
   // front/back confusion of a side view, where the automatic start's bias
   // towards facing the camera is wrong) must fit clearly better: the
   // sequence decides, not one frame.
-  const double turn = Eigen::AngleAxisd(
-                          AxisAngleToRotation(tracked.pose.data()).transpose() *
-                          AxisAngleToRotation(recovered.first.pose.data()))
-                          .angle();
+  const double turn =
+      Eigen::AngleAxisd(AxisAngleToRotation(tracked.pose.data()).transpose() *
+                        AxisAngleToRotation(recovered.first.pose.data()))
+          .angle();
   const double required = turn > 90 * kDegree ? 1 + options_.facing_bias : 1.0;
   if (recovered.second.score * required < current->second.score) {
     *current = recovered;
