@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "pina_ceres/body/default_body.h"
 #include "pina_ceres/io/npz.h"
@@ -360,13 +361,21 @@ Eigen::MatrixXd BodyPoser::PoseVertices(
 TriangleMesh BodyPoser::PosedMesh(const PoseVector& pose,
                                   const Eigen::Vector3d& translation) const {
   const Eigen::MatrixXd posed = PoseVertices(pose, translation);
+  std::vector<Eigen::Vector3d> vertices;
+  vertices.reserve(posed.rows());
+  for (Eigen::Index v = 0; v < posed.rows(); ++v) {
+    vertices.push_back(posed.row(v));
+  }
+  return BodyMesh(model_, std::move(vertices));
+}
+
+TriangleMesh BodyMesh(const BodyModel& body,
+                      std::vector<Eigen::Vector3d> vertices) {
   TriangleMesh mesh;
-  mesh.vertices.reserve(posed.rows());
-  for (Eigen::Index v = 0; v < posed.rows(); ++v)
-    mesh.vertices.push_back(posed.row(v));
-  mesh.faces.reserve(model_.faces.rows());
-  for (Eigen::Index f = 0; f < model_.faces.rows(); ++f) {
-    mesh.faces.push_back(model_.faces.row(f).transpose());
+  mesh.vertices = std::move(vertices);
+  mesh.faces.reserve(body.faces.rows());
+  for (Eigen::Index f = 0; f < body.faces.rows(); ++f) {
+    mesh.faces.push_back(body.faces.row(f).transpose());
   }
   return mesh;
 }

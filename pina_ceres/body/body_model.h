@@ -98,6 +98,11 @@ void ComputeBoneTransforms(
     const T* translation,
     BoneTransforms<T>* bone_transforms);
 
+// The body's faces on `vertices` (posed or shaped, in the model's vertex
+// order).
+TriangleMesh BodyMesh(const BodyModel& body,
+                      std::vector<Eigen::Vector3d> vertices);
+
 // Poses a body of fixed shape. Construct once per shape; Pose() is templated so
 // pose and translation can be Ceres Jets.
 class BodyPoser {

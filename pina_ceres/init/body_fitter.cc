@@ -13,6 +13,7 @@
 #include "cost_functions/pose_residuals.h"
 #include "pina_ceres/geometry/depth_renderer.h"
 #include "pina_ceres/geometry/mesh_distance.h"
+#include "pina_ceres/geometry/triangle.h"
 #include "pina_ceres/init/body_visibility.h"
 #include "pina_ceres/init/pose_library.h"
 #include "pina_ceres/util/error.h"
@@ -74,34 +75,6 @@ class PointGrid {
   double cell_;
   std::unordered_map<int64_t, std::vector<int>> cells_;
 };
-
-// Barycentric coordinates of `p` (on or near the triangle) in (a, b, c).
-Eigen::Vector3d Barycentric(const Eigen::Vector3d& p,
-                            const Eigen::Vector3d& a,
-                            const Eigen::Vector3d& b,
-                            const Eigen::Vector3d& c) {
-  const Eigen::Vector3d v0 = b - a, v1 = c - a, v2 = p - a;
-  const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1);
-  const double d20 = v2.dot(v0), d21 = v2.dot(v1);
-  const double denominator = d00 * d11 - d01 * d01;
-  if (std::abs(denominator) < 1e-20) return Eigen::Vector3d(1, 0, 0);
-  double v = (d11 * d20 - d01 * d21) / denominator;
-  double w = (d00 * d21 - d01 * d20) / denominator;
-  v = std::clamp(v, 0.0, 1.0);
-  w = std::clamp(w, 0.0, 1.0 - v);
-  return Eigen::Vector3d(1 - v - w, v, w);
-}
-
-TriangleMesh MeshOf(const BodyModel& body,
-                    const std::vector<Eigen::Vector3d>& vertices) {
-  TriangleMesh mesh;
-  mesh.vertices = vertices;
-  mesh.faces.resize(body.faces.rows());
-  for (int f = 0; f < body.faces.rows(); ++f) {
-    mesh.faces[f] = body.faces.row(f).transpose();
-  }
-  return mesh;
-}
 
 // The next frame's start from the last two: the root, its translation and
 // the joints `observed` in the last frame continue at their velocity; hidden
@@ -252,7 +225,7 @@ void BodyFitter::AddDataTerms(
       pose->pose.data(), pose->translation.data(), betas->data());
   // The state AddFrame computed (no further AddFrame before its last use).
   const BodyState& state = parts->cache.state(index);
-  TriangleMesh mesh = MeshOf(body_, PosedVertices(fit_model_, state));
+  TriangleMesh mesh = BodyMesh(body_, PosedVertices(fit_model_, state));
   const std::vector<double*> blocks = {
       pose->pose.data(), pose->translation.data(), betas->data()};
   ceres::Problem& problem = *parts->problem;
@@ -280,10 +253,11 @@ void BodyFitter::AddDataTerms(
     const double outside = normal.dot(point - closest.point);
     if (outside > outside_margin) continue;
     const Eigen::Vector3i corners = mesh.faces[closest.face];
-    const Eigen::Vector3d barycentric = Barycentric(closest.point,
-                                                    mesh.vertices[corners[0]],
-                                                    mesh.vertices[corners[1]],
-                                                    mesh.vertices[corners[2]]);
+    const Eigen::Vector3d barycentric =
+        BarycentricCoordinates(closest.point,
+                               mesh.vertices[corners[0]],
+                               mesh.vertices[corners[1]],
+                               mesh.vertices[corners[2]]);
     problem.AddResidualBlock(
         new PointDistanceCost(
             fit_model_,
@@ -804,7 +778,7 @@ double BodyFitter::FitRms(const FrameObservation& frame,
                    false,
                    &state);
   const MeshDistanceField field(
-      MeshOf(body_, PosedVertices(fit_model_, state)));
+      BodyMesh(body_, PosedVertices(fit_model_, state)));
   std::vector<double> squared;
   squared.reserve(frame.points.size());
   // Outside the body, clothing explains up to clothing_margin.
@@ -870,7 +844,7 @@ FrameAssessment BodyFitter::Assess(const FrameObservation& frame,
                    betas.data(),
                    false,
                    &state);
-  TriangleMesh mesh = MeshOf(body_, PosedVertices(fit_model_, state));
+  TriangleMesh mesh = BodyMesh(body_, PosedVertices(fit_model_, state));
   std::vector<int> seen;
   if (frame.whole_surface) {
     seen.resize(mesh.num_vertices());

@@ -466,24 +466,5 @@ TEST(BodyFitter, HeldArmStaysAtTheReferenceAndDriftsWithoutTheHold) {
   EXPECT_LT(free_visible, 3 * kDegree);
 }
 
-TEST(MakeFrameObservation, AFrameWithoutPointsIsAnInputError) {
-  Image<uint8_t> mask(16, 16);
-  mask.at(3, 3) = 255;
-  const CameraIntrinsics camera{16, 16, 20, 20, 7.5, 7.5};
-  const std::string message = InputErrorMessage([&] {
-    MakeFrameObservation("depth/000007.png",
-                         {},
-                         {},
-                         &mask,
-                         camera,
-                         Eigen::Isometry3d::Identity(),
-                         100,
-                         1);
-  });
-  EXPECT_NE(message.find("depth/000007.png: the frame has no valid depth"),
-            std::string::npos)
-      << message;
-}
-
 }  // namespace
 }  // namespace pina

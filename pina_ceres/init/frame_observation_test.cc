@@ -87,20 +87,26 @@ TEST(UnusableFrameObservation, HasANameAReasonAndNothingToFit) {
   EXPECT_FALSE(frame.has_keypoints);
 }
 
+// Without a mask, and with a mask that has a pixel but no depth under it.
 TEST(MakeFrameObservation, AFrameWithoutPointsIsAnInputErrorNamingIt) {
-  const std::string message = InputErrorMessage([&] {
-    MakeFrameObservation("depth/000007.png",
-                         {},
-                         {},
-                         nullptr,
-                         kCamera,
-                         Eigen::Isometry3d::Identity(),
-                         100,
-                         1);
-  });
-  EXPECT_NE(message.find("depth/000007.png: the frame has no valid depth"),
-            std::string::npos)
-      << message;
+  Image<uint8_t> mask(kCamera.width, kCamera.height);
+  mask.at(3, 3) = 255;
+  for (const Image<uint8_t>* frame_mask :
+       {static_cast<Image<uint8_t>*>(nullptr), &mask}) {
+    const std::string message = InputErrorMessage([&] {
+      MakeFrameObservation("depth/000007.png",
+                           {},
+                           {},
+                           frame_mask,
+                           kCamera,
+                           Eigen::Isometry3d::Identity(),
+                           100,
+                           1);
+    });
+    EXPECT_NE(message.find("depth/000007.png: the frame has no valid depth"),
+              std::string::npos)
+        << message;
+  }
 }
 
 }  // namespace

@@ -42,17 +42,6 @@ std::vector<int> SelectFrames(const std::vector<FrameObservation>& frames,
   return selected;
 }
 
-TriangleMesh MeshOf(const BodyModel& body,
-                    std::vector<Eigen::Vector3d> vertices) {
-  TriangleMesh mesh;
-  mesh.vertices = std::move(vertices);
-  mesh.faces.resize(body.faces.rows());
-  for (int f = 0; f < body.faces.rows(); ++f) {
-    mesh.faces[f] = body.faces.row(f).transpose();
-  }
-  return mesh;
-}
-
 // The 1-ring of every vertex.
 std::vector<std::vector<int>> VertexNeighbors(const BodyModel& body) {
   std::vector<std::set<int>> rings(body.num_vertices());
@@ -157,7 +146,7 @@ class PersonalShapeFitter {
   }
   TriangleMesh PosedMesh(const PosedFrame& frame) const {
     TriangleMesh mesh =
-        MeshOf(body_, frame.PoseVertices(scales_.data(), Offsets().data()));
+        BodyMesh(body_, frame.PoseVertices(scales_.data(), Offsets().data()));
     mesh.ComputeVertexNormals();
     return mesh;
   }
@@ -284,7 +273,7 @@ double PersonalShapeFitter::FitError(
   for (size_t i = 0; i < frames.size(); ++i) {
     AppendSquaredErrors(
         *frames[i],
-        MeshOf(body_, posed[i]->PoseVertices(scales_.data(), offsets.data())),
+        BodyMesh(body_, posed[i]->PoseVertices(scales_.data(), offsets.data())),
         options_.max_points,
         options_.clothing_margin,
         &squared);
