@@ -371,6 +371,9 @@ class BodyFitter {
       const BetasVector& betas,
       int first_margin_iteration,
       bool fit_shape) const;
+  // FindMeshEvidence with the fitter's camera and options.
+  MeshEvidence Evidence(const TriangleMesh& mesh,
+                        const FrameObservation& frame) const;
   int Threads(int requested) const;
 
   const BodyModel& body_;

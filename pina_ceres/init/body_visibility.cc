@@ -155,6 +155,28 @@ std::vector<VertexEvidence> ClassifyVisibleVertices(
   return evidence;
 }
 
+MeshEvidence FindMeshEvidence(const TriangleMesh& mesh,
+                              const FrameObservation& frame,
+                              const CameraIntrinsics& camera,
+                              const Eigen::Isometry3d& cam_from_world,
+                              int render_width,
+                              double occlusion_tolerance,
+                              const EvidenceOptions& options) {
+  MeshEvidence result;
+  result.visible = FindVisibleVertices(
+      mesh, camera, cam_from_world, render_width, occlusion_tolerance);
+  const ObservedDepthMap observed(frame, camera, cam_from_world);
+  result.evidence = ClassifyVisibleVertices(mesh,
+                                            result.visible.vertices,
+                                            frame,
+                                            observed,
+                                            camera,
+                                            cam_from_world,
+                                            options,
+                                            &result.in_front_depth);
+  return result;
+}
+
 BodyEvidence CountEvidence(const std::vector<VertexEvidence>& evidence) {
   BodyEvidence counts;
   counts.visible = static_cast<int>(evidence.size());

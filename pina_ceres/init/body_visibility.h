@@ -93,6 +93,22 @@ std::vector<VertexEvidence> ClassifyVisibleVertices(
     const EvidenceOptions& options,
     std::vector<double>* in_front_depth = nullptr);
 
+// The visible vertices of `mesh` (with vertex normals) in a depth frame and
+// their evidence: FindVisibleVertices, then ClassifyVisibleVertices against
+// the frame's ObservedDepthMap.
+struct MeshEvidence {
+  VisibleVertices visible;
+  std::vector<VertexEvidence> evidence;  // Per visible vertex.
+  std::vector<double> in_front_depth;    // Per visible vertex, as above.
+};
+MeshEvidence FindMeshEvidence(const TriangleMesh& mesh,
+                              const FrameObservation& frame,
+                              const CameraIntrinsics& camera,
+                              const Eigen::Isometry3d& cam_from_world,
+                              int render_width,
+                              double occlusion_tolerance,
+                              const EvidenceOptions& options);
+
 // Counts of a frame's evidence, and the validity rule.
 struct BodyEvidence {
   int visible = 0;

@@ -179,21 +179,16 @@ FramePairs PersonalShapeFitter::MakePairs(const FrameObservation& frame,
   if (frame.whole_surface) {
     for (int v = 0; v < num_vertices; ++v) candidates.push_back(v);
   } else {
-    const VisibleVertices visible =
-        FindVisibleVertices(mesh,
-                            camera_,
-                            cam_from_world_,
-                            options_.visibility_render_width,
-                            options_.occlusion_tolerance);
-    const ObservedDepthMap observed(frame, camera_, cam_from_world_);
-    const std::vector<VertexEvidence> evidence =
-        ClassifyVisibleVertices(mesh,
-                                visible.vertices,
-                                frame,
-                                observed,
-                                camera_,
-                                cam_from_world_,
-                                options_.evidence);
+    const MeshEvidence found =
+        FindMeshEvidence(mesh,
+                         frame,
+                         camera_,
+                         cam_from_world_,
+                         options_.visibility_render_width,
+                         options_.occlusion_tolerance,
+                         options_.evidence);
+    const VisibleVertices& visible = found.visible;
+    const std::vector<VertexEvidence>& evidence = found.evidence;
     for (size_t i = 0; i < visible.vertices.size(); ++i) {
       if (evidence[i] == VertexEvidence::kHidden) continue;
       pullable[visible.vertices[i]] = 1;

@@ -1,0 +1,431 @@
+// BodyFitter's passes over a sequence: tracking forward from the first
+// frame's start (with the front/back hypotheses and recoveries), the backward
+// pass, the refinement against the neighbours, the joint pass and the result.
+#include <glog/logging.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "pina_ceres/init/body_fitter.h"
+#include "pina_ceres/util/parallel.h"
+
+namespace pina {
+namespace {
+
+constexpr double kDegree = M_PI / 180.0;
+
+// The next frame's start from the last two: the root, its translation and
+// the joints `observed` in the last frame continue at their velocity; hidden
+// joints stay where they were (extrapolating them would let them drift a
+// little further every frame while nothing corrects them).
+FramePose Extrapolate(const FramePose& last,
+                      const FramePose& before,
+                      const std::array<bool, kNumJoints>& observed) {
+  FramePose predicted = last;
+  predicted.translation += last.translation - before.translation;
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (j == 0 || observed[j]) {
+      predicted.pose.segment<3>(3 * j) +=
+          last.pose.segment<3>(3 * j) - before.pose.segment<3>(3 * j);
+    }
+  }
+  return predicted;
+}
+
+double Seconds(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+}  // namespace
+
+std::pair<FramePose, FrameAssessment> BodyFitter::Track(
+    const FrameObservation& frame,
+    const FramePose& start,
+    bool fit_shape,
+    BetasVector* betas) const {
+  FramePose pose = start;
+  FitFrame(frame,
+           {},
+           options_.outer_iterations,
+           options_.inner_iterations,
+           1,
+           fit_shape,
+           0,
+           &pose,
+           betas);
+  return {pose, Assess(frame, pose, *betas)};
+}
+
+BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
+                              const FramePose* first_pose,
+                              const Eigen::VectorXd& initial_betas) const {
+  CHECK(!frames.empty());
+  const auto start = std::chrono::steady_clock::now();
+  const int num_frames = static_cast<int>(frames.size());
+  BetasVector betas = BetasVector::Zero();
+  for (int b = 0; b < std::min<int>(kFitBetas, initial_betas.size()); ++b) {
+    betas[b] = initial_betas[b];
+  }
+  BodyFitResult result;
+  std::vector<int> usable;  // Frames with points, in order.
+  for (int f = 0; f < num_frames; ++f) {
+    if (frames[f].usable()) {
+      usable.push_back(f);
+    } else {
+      ++result.num_skipped;
+      LOG(WARNING) << frames[f].name << ": skipped ("
+                   << (frames[f].skip_reason.empty() ? "no points"
+                                                     : frames[f].skip_reason)
+                   << "); marked invalid";
+    }
+  }
+  std::vector<FramePose> poses(num_frames);
+  std::vector<FrameAssessment> assessed(num_frames);
+  if (usable.empty()) {
+    LOG(WARNING) << "no frame has points to fit the body to";
+    result.poses.poses.assign(num_frames, NaturalPose());
+    result.poses.translations.assign(num_frames, Eigen::Vector3d::Zero());
+    result.poses.betas = betas.head(std::max(1, fit_model_.num_active_betas()));
+    result.valid.assign(num_frames, false);
+    result.fit_rms.assign(num_frames, std::numeric_limits<double>::infinity());
+    result.evidence.assign(num_frames, BodyEvidence());
+    result.near_fraction.assign(num_frames, 0.0);
+    result.outside_fraction.assign(num_frames, 0.0);
+    result.observed.assign(num_frames, std::array<bool, kNumJoints>{});
+    return result;
+  }
+  const int num_usable = static_cast<int>(usable.size());
+  const auto progress = [&](int u, const char* stage, double seconds) {
+    if (!options_.verbose) return;
+    const int f = usable[u];
+    LOG(INFO) << stage << " frame " << u + 1 << "/" << num_usable << " ("
+              << frames[f].name << "): fit rms " << 1e3 * assessed[f].fit_rms
+              << " mm, explained "
+              << static_cast<int>(std::round(
+                     100 * assessed[f].evidence.explained_fraction()))
+              << "%, in front "
+              << static_cast<int>(
+                     std::round(100 * assessed[f].evidence.in_front_fraction()))
+              << "%, points near "
+              << static_cast<int>(std::round(100 * assessed[f].near_fraction))
+              << "%" << (assessed[f].valid ? "" : " (invalid)") << ", "
+              << seconds << " s";
+  };
+
+  // First usable frame: the user's start, or the automatic start; a
+  // runner-up facing the other way that scores nearly as well is tracked
+  // over the first frames too and the better hypothesis kept.
+  const int f0 = usable[0];
+  std::vector<FramePose> first_starts;
+  if (first_pose != nullptr) {
+    first_starts.push_back(*first_pose);
+  } else {
+    // The natural pose at every yaw, then the library's poses at the best
+    // yaws (a person may start in a squat or with raised arms).
+    const std::vector<std::pair<FramePose, double>> candidates =
+        AutomaticStartCandidates(frames[f0], NaturalPose(), betas, true);
+    first_starts.push_back(candidates[0].first);
+    if (options_.front_back_frames > 0) {
+      for (size_t c = 1; c < candidates.size(); ++c) {
+        if (candidates[c].second >
+            options_.front_back_ratio * candidates[0].second) {
+          break;
+        }
+        const Eigen::Matrix3d a =
+            AxisAngleToRotation(candidates[0].first.pose.data());
+        const Eigen::Matrix3d b =
+            AxisAngleToRotation(candidates[c].first.pose.data());
+        if (Eigen::AngleAxisd(a.transpose() * b).angle() > 120 * kDegree) {
+          first_starts.push_back(candidates[c].first);
+          break;
+        }
+      }
+    }
+  }
+  // Tracks usable frames [0, end) forward from `first`; returns the summed
+  // score.
+  const auto forward = [&](const FramePose& first,
+                           int end,
+                           BetasVector* track_betas) {
+    double score_sum = 0;
+    double rms_sum = 0;
+    int last_good = -1;
+    for (int u = 0; u < end; ++u) {
+      const auto frame_start = std::chrono::steady_clock::now();
+      const int f = usable[u];
+      FramePose predicted = first;
+      const FramePose* previous = nullptr;  // Set when `predicted` differs.
+      if (u > 0) {
+        const int from = usable[last_good >= 0 ? last_good : u - 1];
+        predicted = poses[from];
+        if (last_good == u - 1 && u >= 2 && assessed[usable[u - 2]].valid) {
+          previous = &poses[from];
+          predicted = Extrapolate(poses[usable[u - 1]],
+                                  poses[usable[u - 2]],
+                                  assessed[usable[u - 1]].observed);
+        }
+      }
+      std::pair<FramePose, FrameAssessment> tracked =
+          Track(frames[f], predicted, false, track_betas);
+      if (u == 0 && options_.fit_shape) {
+        tracked = Track(frames[f], tracked.first, true, track_betas);
+      }
+      const double reinit_rms =
+          u == 0 ? std::numeric_limits<double>::infinity()
+                 : std::max(options_.reinit_min_rms,
+                            options_.reinit_factor * rms_sum / u);
+      const auto poor = [&] {
+        return u > 0 &&
+               (!tracked.second.valid || tracked.second.fit_rms > reinit_rms);
+      };
+      if (poor() && previous != nullptr) {
+        // At a turning point of the motion (the bottom of a squat) the
+        // extrapolation overshoots twice the step: the previous pose itself.
+        BetasVector scratch = *track_betas;
+        const std::pair<FramePose, FrameAssessment> again =
+            Track(frames[f], *previous, false, &scratch);
+        if (again.second.score < tracked.second.score) tracked = again;
+      }
+      if (poor()) {
+        if (options_.verbose) {
+          LOG(INFO) << frames[f].name << ": tracking poor (fit rms "
+                    << 1e3 * tracked.second.fit_rms << " mm, limit "
+                    << 1e3 * reinit_rms << " mm"
+                    << (tracked.second.valid ? "" : ", invalid")
+                    << "), recovering";
+        }
+        if (Recover(frames[f], tracked.first, *track_betas, true, &tracked)) {
+          ++result.num_recovered;
+        }
+      }
+      poses[f] = tracked.first;
+      assessed[f] = tracked.second;
+      rms_sum += assessed[f].fit_rms;
+      score_sum += assessed[f].score;
+      if (assessed[f].valid) last_good = u;
+      progress(u, "tracking", Seconds(frame_start));
+    }
+    return score_sum;
+  };
+  const int front_back_end = std::min(num_usable, options_.front_back_frames);
+  if (first_starts.size() > 1 && front_back_end > 1) {
+    BetasVector betas_a = betas, betas_b = betas;
+    // The facing prior still applies: a sequence must fit clearly better to
+    // be seen from the back.
+    const double score_a = forward(first_starts[0], front_back_end, &betas_a) *
+                           FacingBias(first_starts[0]);
+    const double score_b = forward(first_starts[1], front_back_end, &betas_b) *
+                           FacingBias(first_starts[1]);
+    if (options_.verbose) {
+      LOG(INFO) << "front/back: the first " << front_back_end
+                << " frames score " << 1e3 * score_a << " facing one way and "
+                << 1e3 * score_b << " the other";
+    }
+    if (score_a <= score_b)
+      first_starts.resize(1);
+    else
+      first_starts.erase(first_starts.begin());
+  }
+  result.num_recovered = 0;
+  forward(first_starts[0], num_usable, &betas);
+  result.first_frame_seconds = Seconds(start);
+
+  // Backward pass: a frame that is still poor is tracked from the next
+  // frame, which recovers a run lost going forward from its far end.
+  if (options_.backward_pass) {
+    std::vector<double> rms_sorted;
+    for (int f : usable) rms_sorted.push_back(assessed[f].fit_rms);
+    std::nth_element(rms_sorted.begin(),
+                     rms_sorted.begin() + rms_sorted.size() / 2,
+                     rms_sorted.end());
+    const double poor_rms =
+        std::max(options_.reinit_min_rms,
+                 options_.reinit_factor * rms_sorted[rms_sorted.size() / 2]);
+    for (int u = num_usable - 2; u >= 0; --u) {
+      const int f = usable[u];
+      const int next = usable[u + 1];
+      if (assessed[f].valid && assessed[f].fit_rms <= poor_rms) continue;
+      if (!assessed[next].valid) continue;
+      FramePose predicted = poses[next];
+      if (u + 2 < num_usable && assessed[usable[u + 2]].valid) {
+        predicted = Extrapolate(
+            poses[next], poses[usable[u + 2]], assessed[next].observed);
+      }
+      BetasVector scratch = betas;
+      const std::pair<FramePose, FrameAssessment> backward =
+          Track(frames[f], predicted, false, &scratch);
+      const bool better = backward.second.score < assessed[f].score;
+      if (options_.verbose) {
+        LOG(INFO) << frames[f].name << ": backward pass, score "
+                  << 1e3 * assessed[f].score << " -> "
+                  << 1e3 * backward.second.score << " mm"
+                  << (better ? " (kept)" : "");
+      }
+      if (better) {
+        poses[f] = backward.first;
+        assessed[f] = backward.second;
+        ++result.num_recovered;
+      }
+    }
+  }
+
+  FinishFit(frames,
+            usable,
+            options_.refine_outer_iterations,
+            start,
+            &poses,
+            &assessed,
+            &betas,
+            &result);
+  return result;
+}
+
+BodyFitResult BodyFitter::Refine(const std::vector<FrameObservation>& frames,
+                                 const PoseSequence& starts) const {
+  CHECK_EQ(static_cast<int>(frames.size()), starts.num_frames());
+  const auto start = std::chrono::steady_clock::now();
+  const int num_frames = static_cast<int>(frames.size());
+  BetasVector betas = BetasVector::Zero();
+  for (int b = 0; b < std::min<int>(kFitBetas, starts.betas.size()); ++b) {
+    betas[b] = starts.betas[b];
+  }
+  BodyFitResult result;
+  std::vector<int> usable;
+  for (int f = 0; f < num_frames; ++f) {
+    if (frames[f].usable()) {
+      usable.push_back(f);
+    } else {
+      ++result.num_skipped;
+    }
+  }
+  std::vector<FramePose> poses(num_frames);
+  for (int f = 0; f < num_frames; ++f) {
+    poses[f].pose = starts.poses[f];
+    poses[f].translation = starts.translations[f];
+  }
+  std::vector<FrameAssessment> assessed(num_frames);
+  ParallelFor(0, static_cast<int64_t>(usable.size()), [&](int64_t u) {
+    assessed[usable[u]] = Assess(frames[usable[u]], poses[usable[u]], betas);
+  });
+  if (usable.empty()) return result;
+  FinishFit(frames,
+            usable,
+            std::max(1, options_.outer_iterations),
+            start,
+            &poses,
+            &assessed,
+            &betas,
+            &result);
+  return result;
+}
+
+void BodyFitter::FinishFit(const std::vector<FrameObservation>& frames,
+                           const std::vector<int>& usable,
+                           int refine_outer_iterations,
+                           std::chrono::steady_clock::time_point start,
+                           std::vector<FramePose>* poses_out,
+                           std::vector<FrameAssessment>* assessed_out,
+                           BetasVector* betas_out,
+                           BodyFitResult* result_out) const {
+  std::vector<FramePose>& poses = *poses_out;
+  std::vector<FrameAssessment>& assessed = *assessed_out;
+  BetasVector& betas = *betas_out;
+  BodyFitResult& result = *result_out;
+  const int num_frames = static_cast<int>(frames.size());
+  const int num_usable = static_cast<int>(usable.size());
+  // Refinement: every frame against its valid neighbours, in parallel.
+  if (options_.refine_in_parallel && num_usable > 1 &&
+      refine_outer_iterations > 0) {
+    const std::vector<FramePose> tracked = poses;
+    const std::vector<FrameAssessment> tracked_assessed = assessed;
+    ParallelFor(0, num_usable, [&](int64_t u) {
+      const int f = usable[u];
+      std::vector<const FramePose*> neighbors;
+      if (u > 0 && tracked_assessed[usable[u - 1]].valid) {
+        neighbors.push_back(&tracked[usable[u - 1]]);
+      }
+      if (u + 1 < num_usable && tracked_assessed[usable[u + 1]].valid) {
+        neighbors.push_back(&tracked[usable[u + 1]]);
+      }
+      FramePose pose = tracked[f];
+      BetasVector frame_betas = betas;
+      FitFrame(frames[f],
+               neighbors,
+               refine_outer_iterations,
+               options_.inner_iterations,
+               0,
+               false,
+               1,
+               &pose,
+               &frame_betas);
+      const FrameAssessment refined = Assess(frames[f], pose, betas);
+      if (refined.score < tracked_assessed[f].score + 1e-3) {
+        poses[f] = pose;
+        assessed[f] = refined;
+      }
+    });
+  }
+
+  // Joint pass: all valid frames and the shared shape.
+  if (options_.joint_pass) {
+    std::vector<bool> use(num_frames, false);
+    for (int f : usable) use[f] = assessed[f].valid;
+    FitJointly(frames, use, &poses, &betas);
+  }
+  ParallelFor(0, num_usable, [&](int64_t u) {
+    assessed[usable[u]] = Assess(frames[usable[u]], poses[usable[u]], betas);
+  });
+
+  // Skipped frames: the pose of the nearest usable frame (invalid anyway).
+  for (int f = 0, u = 0; f < num_frames; ++f) {
+    while (u + 1 < num_usable &&
+           std::abs(usable[u + 1] - f) <= std::abs(usable[u] - f))
+      ++u;
+    if (!frames[f].usable()) poses[f] = poses[usable[u]];
+  }
+  result.poses.poses.resize(num_frames);
+  result.poses.translations.resize(num_frames);
+  result.valid.resize(num_frames);
+  result.fit_rms.resize(num_frames);
+  result.evidence.resize(num_frames);
+  result.near_fraction.resize(num_frames);
+  result.outside_fraction.resize(num_frames);
+  result.observed.resize(num_frames);
+  for (int f = 0; f < num_frames; ++f) {
+    result.poses.poses[f] = poses[f].pose;
+    result.poses.translations[f] = poses[f].translation;
+    result.valid[f] = frames[f].usable() && assessed[f].valid;
+    result.fit_rms[f] = frames[f].usable()
+                            ? assessed[f].fit_rms
+                            : std::numeric_limits<double>::infinity();
+    result.evidence[f] = assessed[f].evidence;
+    result.near_fraction[f] = assessed[f].near_fraction;
+    result.outside_fraction[f] = assessed[f].outside_fraction;
+    result.observed[f] = assessed[f].observed;
+    if (frames[f].usable() && !result.valid[f]) {
+      const BodyEvidence& e = assessed[f].evidence;
+      LOG(WARNING) << frames[f].name << ": could not be fitted (fit rms "
+                   << 1e3 * assessed[f].fit_rms << " mm; " << e.visible
+                   << " visible body vertices, " << 100 * e.explained_fraction()
+                   << "% explained (minimum "
+                   << 100 * options_.min_explained_fraction << "%), "
+                   << 100 * e.in_front_fraction()
+                   << "% in front of the observation (maximum "
+                   << 100 * options_.max_in_front_fraction << "%), "
+                   << 100 * assessed[f].near_fraction
+                   << "% of the points near it (minimum "
+                   << 100 * options_.min_near_fraction << "%)); marked invalid";
+    }
+  }
+  const int num_betas = std::max(1, fit_model_.num_active_betas());
+  result.poses.betas = betas.head(num_betas);
+  result.total_seconds = Seconds(start);
+}
+
+}  // namespace pina
