@@ -137,6 +137,12 @@ TEST(FitTool, BadInputFailsWithOneLineAndNoOutput) {
           "--flagfile=seq/seq.flags --init_poses=three.npz --output_dir=out"),
       "three.npz: 'valid' has 3 entries");
   ExpectOneLineError(RunFit(root, "--flagfile=seq/seq.flags"), "--output_dir");
+  // The MISE flags are checked before the fit, as pina_animate checks them.
+  ExpectOneLineError(RunTool(PINA_FIT_BINARY,
+                             root,
+                             "--flagfile=seq/seq.flags --output_dir=out"
+                             " --mise_upsampling_steps=9"),
+                     "--mise_upsampling_steps must be in 0..6, got 9");
   EXPECT_FALSE(fs::exists(JoinPath(root, "out")));
 }
 

@@ -110,11 +110,9 @@ int Run() {
                        FLAGS_init_max_points > 0,
                    "point counts must be positive");
   PINA_INPUT_CHECK(FLAGS_mesh_every >= 0, "--mesh_every must be >= 0");
-  PINA_INPUT_CHECK(FLAGS_mise_base_resolution >= 4 &&
-                       FLAGS_mise_upsampling_steps >= 0 &&
-                       FLAGS_mise_upsampling_steps <= 4,
-                   "--mise_base_resolution must be >= 4 and "
-                   "--mise_upsampling_steps in 0..4");
+  // Validated before the fit, used for the outputs after it.
+  const MiseOptions mise = MiseOptionsFromFlagValues(
+      FLAGS_mise_base_resolution, FLAGS_mise_upsampling_steps);
   const Sequence sequence = OpenSequence(options);
   Eigen::Isometry3d cam_from_world =
       SyntheticCamFromWorld(SyntheticSequenceOptions());
@@ -292,9 +290,6 @@ int Run() {
             << 1e3 * before << " mm -> " << 1e3 * after << " mm";
 
   // Outputs; the avatar last (its presence means the folder is complete).
-  MiseOptions mise;
-  mise.base_resolution = FLAGS_mise_base_resolution;
-  mise.num_upsampling_steps = FLAGS_mise_upsampling_steps;
   // preview.png: the canonical avatar and up to four posed frames. The
   // skeleton and the box are the same for every frame.
   const CanonicalSkeleton skeleton(BodyPoser(body, result.avatar.betas),
