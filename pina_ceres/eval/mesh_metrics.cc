@@ -18,7 +18,6 @@
 namespace pina {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr int kQueryBlock = 256;
 
 // The independent random streams of one evaluation, each seeded from the
@@ -39,17 +38,11 @@ uint64_t StreamSeed(uint64_t seed, Stream stream) {
   return z ^ (z >> 31);
 }
 
-// Box-Muller on Uniform01 (std::normal_distribution is implementation
-// defined).
+// Three standard normal values (util/random.h: portable).
 Eigen::Vector3d Gaussian3(std::mt19937_64* rng) {
-  double values[4];
-  for (int i = 0; i < 4; i += 2) {
-    const double radius = std::sqrt(-2.0 * std::log(1.0 - Uniform01(rng)));
-    const double angle = 2.0 * kPi * Uniform01(rng);
-    values[i] = radius * std::cos(angle);
-    values[i + 1] = radius * std::sin(angle);
-  }
-  return Eigen::Vector3d(values[0], values[1], values[2]);
+  const std::pair<double, double> first = StandardNormalPair(rng);
+  const std::pair<double, double> second = StandardNormalPair(rng);
+  return Eigen::Vector3d(first.first, first.second, second.first);
 }
 
 // The mesh without zero-area triangles (they bound no volume, have no normal

@@ -8,6 +8,7 @@
 #include <random>
 
 #include "pina_ceres/util/error.h"
+#include "pina_ceres/util/random.h"
 
 namespace pina {
 namespace {
@@ -20,13 +21,12 @@ constexpr int kDy[4] = {0, 0, 1, -1};
 class BorderField {
  public:
   explicit BorderField(std::mt19937_64* random) {
-    std::uniform_real_distribution<double> unit(0.0, 1.0);
     for (Wave& wave : waves_) {
-      const double angle = 2 * M_PI * unit(*random);
-      const double period = 40.0 + 120.0 * unit(*random);
+      const double angle = 2 * M_PI * Uniform01(random);
+      const double period = 40.0 + 120.0 * Uniform01(random);
       wave.kx = 2 * M_PI * std::cos(angle) / period;
       wave.ky = 2 * M_PI * std::sin(angle) / period;
-      wave.phase = 2 * M_PI * unit(*random);
+      wave.phase = 2 * M_PI * Uniform01(random);
     }
   }
   double operator()(int x, int y) const {
@@ -91,9 +91,9 @@ SensorFrame ApplySensorNoise(const DepthRender& render,
                              uint64_t seed) {
   CHECK_GT(options.depth_scale, 0);
   const int width = render.width, height = render.height;
+  // util/random.h: the same noise from the same seed with every library.
   std::mt19937_64 random(seed);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::normal_distribution<double> gaussian(0.0, 1.0);
+  const auto unit = [&random] { return Uniform01(&random); };
   const auto index = [width](int x, int y) {
     return static_cast<size_t>(y) * width + x;
   };
@@ -135,9 +135,8 @@ SensorFrame ApplySensorNoise(const DepthRender& render,
             neighbour = render.depth[index(nx, ny)];
           }
         }
-        if (neighbour > 0 &&
-            unit(random) < 0.5 * options.flying_pixel_probability) {
-          const double u = 0.2 + 0.6 * unit(random);
+        if (neighbour > 0 && unit() < 0.5 * options.flying_pixel_probability) {
+          const double u = 0.2 + 0.6 * unit();
           depth[i] = neighbour + u * (options.background_depth - neighbour);
         }
         continue;
@@ -151,7 +150,7 @@ SensorFrame ApplySensorNoise(const DepthRender& render,
                       (options.grazing_full_degrees -
                        options.grazing_start_degrees)
                 : (angle > options.grazing_start_degrees ? 1.0 : 0.0);
-        if (ramp > 0 && unit(random) < ramp) {
+        if (ramp > 0 && unit() < ramp) {
           depth[i] = 0;
           continue;
         }
@@ -171,9 +170,9 @@ SensorFrame ApplySensorNoise(const DepthRender& render,
         }
       }
       if (far <= 0) continue;
-      if (unit(random) < options.flying_pixel_probability) {
-        depth[i] = z + (0.2 + 0.6 * unit(random)) * (far - z);
-      } else if (unit(random) < options.edge_dropout_probability) {
+      if (unit() < options.flying_pixel_probability) {
+        depth[i] = z + (0.2 + 0.6 * unit()) * (far - z);
+      } else if (unit() < options.edge_dropout_probability) {
         depth[i] = 0;
       }
     }
@@ -186,7 +185,7 @@ SensorFrame ApplySensorNoise(const DepthRender& render,
     double z = depth[i];
     if (z <= 0) continue;
     if (options.sigma_at_1m > 0) {
-      z += options.sigma_at_1m * z * z * gaussian(random);
+      z += options.sigma_at_1m * z * z * StandardNormal(&random);
     }
     const double units = std::round(z / options.depth_scale);
     frame.depth.pixels[i] =
