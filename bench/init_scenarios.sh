@@ -6,7 +6,9 @@
 # with the legs out of view; a long turning sequence), pina_init fits it from
 # the automatic start, and pose_error_bench scores the poses against the
 # truth (the subject's own scaled body model, MPJPE over the valid frames and
-# over the joints in view).
+# over the joints in view). Times: the whole pina_init run (wall clock) over
+# the frames, and the tool's own figure (the fit after the first frame's
+# search and track, over the other frames).
 #
 #   bench/init_scenarios.sh                      # all scenarios, 640x576 and 320x288
 #   SCENARIOS="dress_walk squat" WIDTHS=640 bench/init_scenarios.sh
@@ -46,8 +48,8 @@ scenario_flags() {
 mkdir -p "$work"
 table="$work/table.md"
 {
-  echo "| scenario | image | frames valid | MPJPE (valid frames) | MPJPE, joints in view | V2V | per frame |"
-  echo "|---|---|---|---|---|---|---|"
+  echo "| scenario | image | frames valid | MPJPE (valid frames) | MPJPE, joints in view | V2V | whole run per frame | fit per frame after the first |"
+  echo "|---|---|---|---|---|---|---|---|"
 } >"$table"
 for width in $widths; do
   height=$((width * 9 / 10))
@@ -61,8 +63,10 @@ for width in $widths; do
         --write_gt_meshes=false --write_gt_joints >"$dir.synth.log" 2>&1
     fi
     out="$dir/init"
+    start_ns=$(date +%s%N)
     "$build_dir/tools/pina_init" --flagfile="$dir/seq.flags" --use_init_poses=false \
       --output_dir="$out" "${init_flags[@]}" >"$dir.init.log" 2>&1
+    end_ns=$(date +%s%N)
     truth_body=()
     [[ -f "$dir/gt/body.npz" ]] && truth_body=(--truth_body="$dir/gt/body.npz")
     # The poses belong to pina_init's personal body when it wrote one.
@@ -73,10 +77,12 @@ for width in $widths; do
       --joints_in_view="$dir/gt/joints_in_view.npz")
     per_frame=$(sed -n 's/.*(\([0-9.]*\) s per frame after the first).*/\1/p' "$out/pina_init.log" | tail -1)
     valid=$(echo "$score" | sed -n 's/.*: \([0-9]* of [0-9]*\) frames valid.*/\1/p')
+    num_frames=${valid##* of }
+    wall=$(awk "BEGIN { printf \"%.2f\", ($end_ns - $start_ns) / 1e9 / $num_frames }")
     mpjpe=$(echo "$score" | sed -n 's/.*, MPJPE \([0-9.]*\) mm, vertex.*/\1/p')
     v2v=$(echo "$score" | sed -n 's/.*vertex-to-vertex \([0-9.]*\) mm.*/\1/p')
     in_view=$(echo "$score" | sed -n 's/.*joints in view \([0-9.]*\) mm.*/\1/p')
-    row="| $scenario | ${width}x${height} | $valid | $mpjpe mm | $in_view mm | $v2v mm | $per_frame s |"
+    row="| $scenario | ${width}x${height} | $valid | $mpjpe mm | $in_view mm | $v2v mm | $wall s | $per_frame s |"
     echo "$row" | tee -a "$table"
   done
 done

@@ -211,6 +211,8 @@ struct BodyFitResult {
   std::vector<std::array<bool, kNumJoints>> observed;
   int num_skipped = 0;    // Unusable frames (FrameObservation::usable()).
   int num_recovered = 0;  // Frames a recovery or the backward pass improved.
+  // From the start of the fit to the end of the first frame's (the start
+  // search, the front/back hypotheses, its track), and to the end.
   double first_frame_seconds = 0;
   double total_seconds = 0;
 };

@@ -150,6 +150,7 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
   }
   // Tracks usable frames [0, end) forward from `first`; returns the summed
   // score.
+  bool final_pass = false;  // The last forward pass times its first frame.
   const auto forward = [&](const FramePose& first,
                            int end,
                            BetasVector* track_betas) {
@@ -210,6 +211,7 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
       score_sum += assessed[f].score;
       if (assessed[f].valid) last_good = u;
       progress(u, "tracking", Seconds(frame_start));
+      if (final_pass && u == 0) result.first_frame_seconds = Seconds(start);
     }
     return score_sum;
   };
@@ -233,8 +235,8 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
       first_starts.erase(first_starts.begin());
   }
   result.num_recovered = 0;
+  final_pass = true;
   forward(first_starts[0], num_usable, &betas);
-  result.first_frame_seconds = Seconds(start);
 
   // Backward pass: a frame that is still poor is tracked from the next
   // frame, which recovers a run lost going forward from its far end.

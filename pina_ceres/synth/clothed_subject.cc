@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <random>
 #include <utility>
 
@@ -224,11 +225,15 @@ ClothedSubject::ClothedSubject(const BodyModel& body,
                    options.voxel_size);
   canonical_body_ =
       poser_.PosedMesh(skeleton_.canonical_pose(), Vector3d::Zero());
-  BuildMesh();
-  BuildWeightsAndDeformation();
+  std::unique_ptr<MeshDistanceField> body_distance;
+  if (options_.garment != GarmentType::kNone) {
+    body_distance = std::make_unique<MeshDistanceField>(canonical_body_);
+  }
+  BuildMesh(body_distance.get());
+  BuildWeightsAndDeformation(body_distance.get());
 }
 
-void ClothedSubject::BuildMesh() {
+void ClothedSubject::BuildMesh(const MeshDistanceField* body_distance_field) {
   if (options_.garment == GarmentType::kNone) {
     canonical_mesh_ = canonical_body_;
     canonical_mesh_.ComputeVertexNormals();
@@ -249,7 +254,8 @@ void ClothedSubject::BuildMesh() {
   const bool skirt = options_.garment == GarmentType::kSkirt;
   const bool jacket = options_.garment == GarmentType::kJacketHood;
   const bool dress = options_.garment == GarmentType::kDress;
-  const MeshDistanceField body_distance(canonical_body_);
+  CHECK(body_distance_field != nullptr);
+  const MeshDistanceField& body_distance = *body_distance_field;
   ConeShell shell;
   if (skirt || jacket || dress) {
     shell.center = center;
@@ -387,7 +393,8 @@ void ClothedSubject::BuildMesh() {
             << " vertices, " << canonical_mesh_.num_faces() << " faces";
 }
 
-void ClothedSubject::BuildWeightsAndDeformation() {
+void ClothedSubject::BuildWeightsAndDeformation(
+    const MeshDistanceField* body_distance_field) {
   const int num_vertices = canonical_mesh_.num_vertices();
   canonical_normals_ = canonical_mesh_.vertex_normals;
   swing_.assign(num_vertices, 0.0);
@@ -398,7 +405,8 @@ void ClothedSubject::BuildWeightsAndDeformation() {
     // Weights of the nearest canonical body point (barycentric within its
     // face).
     const Eigen::MatrixXd& body_weights = poser_.model().skinning_weights;
-    const MeshDistanceField body_distance(canonical_body_);
+    CHECK(body_distance_field != nullptr);
+    const MeshDistanceField& body_distance = *body_distance_field;
     weights_.resize(num_vertices, kNumJoints);
     std::vector<double> pelvis_blend(num_vertices, 0.0);
     attached_face_.assign(num_vertices, 0);

@@ -100,6 +100,8 @@ struct GarmentGeometry {
   Eigen::Vector2d hem_radii = Eigen::Vector2d::Zero();   // (x, z) at the hem.
 };
 
+class MeshDistanceField;
+
 class ClothedSubject {
  public:
   // Keeps a reference to `body`, which must outlive the subject.
@@ -128,8 +130,10 @@ class ClothedSubject {
       const PoseVector& pose) const;
 
  private:
-  void BuildMesh();
-  void BuildWeightsAndDeformation();
+  // Both take the canonical body's distance field (built once; null for a
+  // naked subject).
+  void BuildMesh(const MeshDistanceField* body_distance);
+  void BuildWeightsAndDeformation(const MeshDistanceField* body_distance);
 
   ClothedSubjectOptions options_;
   BodyPoser poser_;
