@@ -196,11 +196,12 @@ std::vector<std::pair<FramePose, double>> BodyFitter::AutomaticStartCandidates(
   std::vector<std::pair<FramePose, double>> candidates = fit(starts, labels);
   if (with_library && options_.use_pose_library) {
     // The library's poses (a person may start in a squat or with raised
-    // arms) from the fitted orientation of the best candidate and of the
-    // best one facing the other way (the yaw grid is 45 degrees coarse, and
-    // a library pose started that far off is not pulled round), each at the
-    // candidate's fitted translation and at its own placements: 2 x 8 x up
-    // to 3 more short fits rather than every yaw.
+    // arms) for the best candidate and the best one facing the other way
+    // (the anchors): at the anchor's grid yaw and placements for the pose's
+    // extent, and at the anchor's fitted orientation (the yaw grid is 45
+    // degrees coarse, and a library pose started that far off is not pulled
+    // round) and fitted translation, re-placed too: 2 x 8 x up to 5 more short
+    // fits rather than every yaw.
     std::vector<int> order(candidates.size());
     std::iota(order.begin(), order.end(), 0);
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
@@ -219,7 +220,7 @@ std::vector<std::pair<FramePose, double>> BodyFitter::AutomaticStartCandidates(
     }
     std::vector<FramePose> library_starts;
     std::vector<std::string> library_labels;
-    // And from the anchors' start orientations on the yaw grid.
+    // At the anchors' grid yaws.
     for (const int anchor : anchors) {
       for (const LibraryPose& library : PoseLibrary()) {
         if (library.pose == body_pose) continue;
@@ -236,6 +237,7 @@ std::vector<std::pair<FramePose, double>> BodyFitter::AutomaticStartCandidates(
         }
       }
     }
+    // At the anchors' fitted orientations and translations.
     for (const int anchor : anchors) {
       for (const LibraryPose& library : PoseLibrary()) {
         if (library.pose == body_pose) continue;
