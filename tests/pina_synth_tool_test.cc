@@ -108,10 +108,10 @@ TEST(SynthTool, WritesTheSequenceLayoutWithGroundTruth) {
   EXPECT_EQ(FileNames(JoinPath(out, "depth"), ".png"), frames);
   EXPECT_EQ(FileNames(JoinPath(out, "mask"), ".png"), frames);
   for (const char* name : {"intrinsics.json",
-                                  "gt_poses.npz",
-                                  "init_poses.npz",
-                                  "seq.flags",
-                                  "pina_synth.log"}) {
+                           "gt_poses.npz",
+                           "init_poses.npz",
+                           "seq.flags",
+                           "pina_synth.log"}) {
     EXPECT_TRUE(fs::is_regular_file(JoinPath(out, name))) << name;
   }
 

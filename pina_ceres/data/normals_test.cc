@@ -1,12 +1,12 @@
 #include "pina_ceres/data/normals.h"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
-
-#include <gtest/gtest.h>
-#include <Eigen/Geometry>
 
 #include "pina_ceres/geometry/camera.h"
 
@@ -16,7 +16,8 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 double AngleDegrees(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 / kPi;
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) *
+         180.0 / kPi;
 }
 
 CameraIntrinsics SmallCamera() {
@@ -29,7 +30,8 @@ CameraIntrinsics SmallCamera() {
   return camera;
 }
 
-// Ray-cast points of a tilted plane n.x = d seen by SmallCamera, depth noise `sigma`.
+// Ray-cast points of a tilted plane n.x = d seen by SmallCamera, depth noise
+// `sigma`.
 std::vector<Eigen::Vector3d> PlanePoints(const Eigen::Vector3d& normal,
                                          double offset,
                                          double sigma) {
@@ -41,7 +43,8 @@ std::vector<Eigen::Vector3d> PlanePoints(const Eigen::Vector3d& normal,
     for (int u = 0; u < camera.width; ++u) {
       const Eigen::Vector3d ray = camera.BackProject(u, v, 1.0);
       const double z = offset / normal.dot(ray);
-      points.push_back(camera.BackProject(u, v, z + (sigma > 0 ? noise(random) : 0.0)));
+      points.push_back(
+          camera.BackProject(u, v, z + (sigma > 0 ? noise(random) : 0.0)));
     }
   }
   return points;
@@ -64,7 +67,8 @@ std::vector<Eigen::Vector3d> SpherePoints(const Eigen::Vector3d& center,
       const double discriminant = b * b - 4 * a * c;
       if (discriminant < 0) continue;
       const double z = (-b - std::sqrt(discriminant)) / (2 * a);
-      points.push_back(camera.BackProject(u, v, z + (sigma > 0 ? noise(random) : 0.0)));
+      points.push_back(
+          camera.BackProject(u, v, z + (sigma > 0 ? noise(random) : 0.0)));
     }
   }
   return points;
@@ -89,10 +93,13 @@ ErrorStats NormalErrors(const std::vector<Eigen::Vector3d>& points,
 }
 
 TEST(Normals, TiltedPlaneWithinTwoDegreesAndFacingTheCamera) {
-  // The plane faces the camera (normal has negative z): dot(n, -p) > 0 for its points.
-  const Eigen::Vector3d plane_normal = Eigen::Vector3d(0.3, -0.2, -1.0).normalized();
+  // The plane faces the camera (normal has negative z): dot(n, -p) > 0 for its
+  // points.
+  const Eigen::Vector3d plane_normal =
+      Eigen::Vector3d(0.3, -0.2, -1.0).normalized();
   for (const double sigma : {0.0, 0.0005}) {
-    const std::vector<Eigen::Vector3d> points = PlanePoints(plane_normal, -1.5, sigma);
+    const std::vector<Eigen::Vector3d> points =
+        PlanePoints(plane_normal, -1.5, sigma);
     std::vector<Eigen::Vector3d> normals;
     std::vector<float> confidence;
     NormalEstimationOptions options;
@@ -100,8 +107,8 @@ TEST(Normals, TiltedPlaneWithinTwoDegreesAndFacingTheCamera) {
     EstimateNormals(points, options, &normals, &confidence);
     ASSERT_EQ(normals.size(), points.size());
     ASSERT_EQ(confidence.size(), points.size());
-    const ErrorStats errors =
-        NormalErrors(points, normals, [&](const Eigen::Vector3d&) { return plane_normal; });
+    const ErrorStats errors = NormalErrors(
+        points, normals, [&](const Eigen::Vector3d&) { return plane_normal; });
     EXPECT_LT(errors.max, sigma == 0 ? 0.01 : 5.0) << "sigma " << sigma;
     EXPECT_LT(errors.mean, sigma == 0 ? 0.01 : 2.0) << "sigma " << sigma;
     for (size_t i = 0; i < points.size(); ++i) {
@@ -120,22 +127,28 @@ TEST(Normals, SphereWithinTwoDegrees) {
   const Eigen::Vector3d center(0.05, -0.03, 1.2);
   const double radius = 0.35;
   for (const double sigma : {0.0, 0.0003}) {
-    const std::vector<Eigen::Vector3d> points = SpherePoints(center, radius, sigma);
+    const std::vector<Eigen::Vector3d> points =
+        SpherePoints(center, radius, sigma);
     ASSERT_GT(points.size(), 5000u);
     std::vector<Eigen::Vector3d> normals;
     std::vector<float> confidence;
     EstimateNormals(points, NormalEstimationOptions(), &normals, &confidence);
-    // The visible side faces the camera, so the outward normal is the oriented one.
-    const auto outward = [&](const Eigen::Vector3d& p) { return Eigen::Vector3d(p - center); };
+    // The visible side faces the camera, so the outward normal is the oriented
+    // one.
+    const auto outward = [&](const Eigen::Vector3d& p) {
+      return Eigen::Vector3d(p - center);
+    };
     const ErrorStats errors = NormalErrors(points, normals, outward);
     EXPECT_LT(errors.mean, 2.0) << "sigma " << sigma;
     if (sigma == 0) {
-      // Every point off the silhouette (viewing angle below 75 degrees) is within 2
-      // degrees; grazing points have one-sided, stretched neighbourhoods.
+      // Every point off the silhouette (viewing angle below 75 degrees) is
+      // within 2 degrees; grazing points have one-sided, stretched
+      // neighbourhoods.
       double max_error = 0;
       for (size_t i = 0; i < points.size(); ++i) {
         if (AngleDegrees(-points[i], outward(points[i])) > 75.0) continue;
-        max_error = std::max(max_error, AngleDegrees(normals[i], outward(points[i])));
+        max_error =
+            std::max(max_error, AngleDegrees(normals[i], outward(points[i])));
       }
       EXPECT_LT(max_error, 2.0);
       EXPECT_LT(errors.max, 10.0);
@@ -145,7 +158,8 @@ TEST(Normals, SphereWithinTwoDegrees) {
 
 TEST(Normals, OrientationFollowsTheViewpoint) {
   const Eigen::Vector3d plane_normal(0, 0, -1);
-  const std::vector<Eigen::Vector3d> points = PlanePoints(plane_normal, -2.0, 0.0);
+  const std::vector<Eigen::Vector3d> points =
+      PlanePoints(plane_normal, -2.0, 0.0);
   NormalEstimationOptions options;
   options.viewpoint = Eigen::Vector3d(0, 0, 5);  // Behind the plane.
   std::vector<Eigen::Vector3d> normals;
@@ -159,7 +173,8 @@ TEST(Normals, ConfidenceSeparatesPlanesFromIsotropicNoise) {
   std::normal_distribution<double> gaussian(0.0, 1.0);
   std::vector<Eigen::Vector3d> blob(4000);
   for (Eigen::Vector3d& p : blob) {
-    p = Eigen::Vector3d(gaussian(random), gaussian(random), gaussian(random)) * 0.01 +
+    p = Eigen::Vector3d(gaussian(random), gaussian(random), gaussian(random)) *
+            0.01 +
         Eigen::Vector3d(0, 0, 1);
   }
   std::vector<Eigen::Vector3d> normals;
@@ -173,11 +188,14 @@ TEST(Normals, ConfidenceSeparatesPlanesFromIsotropicNoise) {
   Eigen::Vector3d normal;
   float plane_confidence = 0;
   NormalFromNeighborhood(
-      {{0, 0, 1}, {0.01, 0, 1}, {0, 0.01, 1}, {0.01, 0.01, 1}}, &normal, &plane_confidence);
+      {{0, 0, 1}, {0.01, 0, 1}, {0, 0.01, 1}, {0.01, 0.01, 1}},
+      &normal,
+      &plane_confidence);
   EXPECT_NEAR(std::abs(normal.z()), 1.0, 1e-9);
   EXPECT_NEAR(plane_confidence, 1.0f, 1e-6);
   float line_confidence = 1;
-  NormalFromNeighborhood({{0, 0, 1}, {0.01, 0, 1}, {0.02, 0, 1}}, &normal, &line_confidence);
+  NormalFromNeighborhood(
+      {{0, 0, 1}, {0.01, 0, 1}, {0.02, 0, 1}}, &normal, &line_confidence);
   EXPECT_EQ(line_confidence, 0.0f);
 }
 
@@ -186,7 +204,10 @@ TEST(Normals, HandlesTinyClouds) {
   std::vector<float> confidence;
   EstimateNormals({}, NormalEstimationOptions(), &normals, &confidence);
   EXPECT_TRUE(normals.empty());
-  EstimateNormals({{0, 0, 1}, {0.01, 0, 1}}, NormalEstimationOptions(), &normals, &confidence);
+  EstimateNormals({{0, 0, 1}, {0.01, 0, 1}},
+                  NormalEstimationOptions(),
+                  &normals,
+                  &confidence);
   ASSERT_EQ(normals.size(), 2u);
   EXPECT_EQ(confidence[0], 0.0f);
 }
