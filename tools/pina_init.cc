@@ -24,6 +24,7 @@
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -74,6 +75,11 @@ DEFINE_bool(clothing_aware,
             "pull less); off for naked or skin-tight subjects. Not given: "
             "decided from the first frames (the share of points far outside "
             "a plain fit).");
+DEFINE_double(thin_part_width,
+              pina::kThinPartWidth,
+              "Metres: long parts of the mask narrower than this are limbs "
+              "(arms, shins below a hem), never clothing, however far they "
+              "lie outside the body; lower it for a child, 0 turns it off.");
 DEFINE_double(shape_prior_weight,
               pina::BodyFitOptions().shape_prior_weight,
               "Weight of the shape prior (per unit of beta); lower it (e.g. "
@@ -104,6 +110,10 @@ struct FitInput {
 
 FitInput LoadDepthInput(const SequenceOptions& options) {
   PINA_INPUT_CHECK(FLAGS_mesh_scale == 1.0, "--mesh_scale needs --mesh_dir");
+  PINA_INPUT_CHECK(std::isfinite(FLAGS_thin_part_width) &&
+                       FLAGS_thin_part_width >= 0 && FLAGS_thin_part_width < 1,
+                   "--thin_part_width must be in [0, 1) metres, got ",
+                   FLAGS_thin_part_width);
   const Sequence sequence = OpenSequence(options);
   FitInput input;
   input.camera = sequence.camera;
@@ -118,7 +128,8 @@ FitInput LoadDepthInput(const SequenceOptions& options) {
                                        input.cam_from_world,
                                        FLAGS_max_points,
                                        keypoints_dir,
-                                       &summary);
+                                       &summary,
+                                       FLAGS_thin_part_width);
   input.load_summary = summary.ToString();
   for (const SequenceFrame& frame : sequence.frames) {
     input.indices.push_back(frame.index);

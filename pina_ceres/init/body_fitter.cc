@@ -23,6 +23,12 @@
 namespace pina {
 namespace {
 
+// Whether observed point `i` lies on a thin part of the silhouette (a limb).
+bool OnThinPart(const FrameObservation& frame, int i) {
+  return i < static_cast<int>(frame.on_thin_part.size()) &&
+         frame.on_thin_part[i];
+}
+
 // Nearest-point queries on a fixed point set: a hash grid of `cell` metres.
 class PointGrid {
  public:
@@ -238,7 +244,10 @@ void BodyFitter::AddDataTerms(
     const Eigen::Vector3d normal =
         field.PseudoNormal(closest.face, closest.feature);
     const double outside = normal.dot(point - closest.point);
-    if (outside > outside_margin) continue;
+    // A limb the body missed (a thin part of the silhouette) is not clothing:
+    // it keeps pulling with the inside points' weight and scale.
+    const bool on_limb = OnThinPart(frame, i);
+    if (outside > outside_margin && !on_limb) continue;
     const Eigen::Vector3i corners = mesh.faces[closest.face];
     const Eigen::Vector3d barycentric =
         BarycentricCoordinates(closest.point,
@@ -255,8 +264,8 @@ void BodyFitter::AddDataTerms(
             normal,
             options_.tangent_weight,
             1.0,
-            outside_weight),
-        outside > 0 ? surface_outside_loss : surface_loss,
+            on_limb ? 1.0 : outside_weight),
+        outside > 0 && !on_limb ? surface_outside_loss : surface_loss,
         blocks);
   }
 
@@ -338,8 +347,9 @@ void BodyFitter::AddDataTerms(
       if (nearest < 0) continue;
       const double outside = mesh.vertex_normals[v].normalized().dot(
           frame.points[nearest] - mesh.vertices[v]);
-      if (outside > outside_margin) continue;
-      pairs.push_back({v, nearest, outside > 0});
+      const bool on_limb = OnThinPart(frame, nearest);
+      if (outside > outside_margin && !on_limb) continue;
+      pairs.push_back({v, nearest, outside > 0 && !on_limb});
     }
     if (!pairs.empty() && options_.body_to_observation_weight > 0) {
       ceres::LossFunction* loss = parts->ScaledCauchy(
@@ -363,7 +373,7 @@ void BodyFitter::AddDataTerms(
                                   mesh.vertex_normals[v],
                                   options_.tangent_weight,
                                   1.0,
-                                  outside_weight),
+                                  pair.outside ? outside_weight : 1.0),
             pair.outside ? outside_loss : loss,
             blocks);
       }

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
 #include <string>
 #include <tuple>
@@ -74,6 +75,59 @@ TEST(MakeFrameObservation, SubsamplesDeterministicallyIntoTheWorldFrame) {
                 "x", points, pixels, nullptr, kCamera, cam_from_world, 1000, 1)
                 .points.size(),
             points.size());
+}
+
+// A silhouette at 2 m, 1 cm per pixel: a torso (40 x 60 cm) with a flared
+// hem below it (a skirt: 40 cm at the waist to 100 cm at the hem, 40 cm
+// long), a long thin arm (8 x 50 cm) and a short bump (8 x 10 cm). Only the
+// arm is a thin part: the torso and hem are broad, the bump and the hem's
+// corners (which the opening rounds off) are short.
+TEST(MakeFrameObservation, FlagsPointsOnLongThinPartsOfTheSilhouette) {
+  const CameraIntrinsics camera{200, 200, 200, 200, 100, 100};
+  Image<uint8_t> mask(camera.width, camera.height);
+  const auto inside = [](int u, int v) {
+    const bool torso = u >= 60 && u < 100 && v >= 40 && v < 100;
+    const double half_width = 20 + 30.0 * (v - 100) / 40;
+    const bool hem = v >= 100 && v < 140 && std::abs(u + 0.5 - 80) < half_width;
+    const bool arm = u >= 100 && u < 150 && v >= 45 && v < 53;
+    const bool bump = u >= 50 && u < 60 && v >= 80 && v < 88;
+    return torso || hem || arm || bump;
+  };
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector2i> pixels;
+  for (int v = 0; v < camera.height; ++v) {
+    for (int u = 0; u < camera.width; ++u) {
+      if (!inside(u, v)) continue;
+      mask.at(u, v) = 255;
+      points.push_back(camera.BackProject(u, v, 2.0));
+      pixels.emplace_back(u, v);
+    }
+  }
+  const int all = static_cast<int>(points.size());
+  const Eigen::Isometry3d identity = Eigen::Isometry3d::Identity();
+  const FrameObservation frame = MakeFrameObservation(
+      "depth/000000.png", points, pixels, &mask, camera, identity, all, 1);
+  ASSERT_EQ(frame.on_thin_part.size(), points.size());
+  int arm_points = 0, thin_arm_points = 0, thin_elsewhere = 0;
+  for (int i = 0; i < all; ++i) {
+    const Eigen::Vector2d pixel = camera.Project(frame.points[i]);
+    const int u = static_cast<int>(std::lround(pixel.x()));
+    const int v = static_cast<int>(std::lround(pixel.y()));
+    const bool on_arm = u >= 98 && v >= 45 && v < 53;  // With its joint.
+    if (!on_arm) {
+      thin_elsewhere += frame.on_thin_part[i];
+    } else if (u >= 105) {
+      ++arm_points;
+      thin_arm_points += frame.on_thin_part[i];
+    }
+  }
+  EXPECT_EQ(arm_points, 45 * 8);
+  EXPECT_EQ(thin_arm_points, arm_points);
+  EXPECT_EQ(thin_elsewhere, 0);
+  // Width 0: no point is on a thin part.
+  EXPECT_TRUE(MakeFrameObservation(
+                  "x", points, pixels, &mask, camera, identity, all, 1, 0.0)
+                  .on_thin_part.empty());
 }
 
 TEST(UnusableFrameObservation, HasANameAReasonAndNothingToFit) {

@@ -89,7 +89,8 @@ std::vector<FrameObservation> LoadFrameObservations(
     const Eigen::Isometry3d& cam_from_world,
     int max_points,
     const std::string& keypoints_dir,
-    FrameLoadSummary* summary) {
+    FrameLoadSummary* summary,
+    double thin_part_width) {
   if (!keypoints_dir.empty()) {
     RequireDirectory(keypoints_dir, "keypoints folder");
   }
@@ -121,7 +122,8 @@ std::vector<FrameObservation> LoadFrameObservations(
                                      sequence.camera,
                                      cam_from_world,
                                      max_points,
-                                     1 + frame.index);
+                                     1 + frame.index,
+                                     thin_part_width);
     if (keypoints_dir.empty()) return;
     const std::string path =
         OpenPoseKeypointsPath(keypoints_dir, frame.depth_path);

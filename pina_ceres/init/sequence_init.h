@@ -46,6 +46,8 @@ struct FrameLoadSummary {
 //     keypoints (has_keypoints = false);
 // each with a LOG(WARNING) naming the file and why, in frame order, after
 // every frame has loaded. `summary` (may be null) receives the counts.
+// `thin_part_width`: the silhouette width below which long parts are limbs
+// (MakeFrameObservation).
 // InputError for a missing keypoints folder, unreadable images, wrong image
 // sizes or pixel types (naming the file), and when no frame has person points
 // ("no frame of DIR has person points: ..."; then nothing is logged).
@@ -54,7 +56,8 @@ std::vector<FrameObservation> LoadFrameObservations(
     const Eigen::Isometry3d& cam_from_world,
     int max_points,
     const std::string& keypoints_dir,
-    FrameLoadSummary* summary = nullptr);
+    FrameLoadSummary* summary = nullptr,
+    double thin_part_width = kThinPartWidth);
 
 // The frames stage 2 of pina_fit fits: those with a valid initial pose whose
 // prepared frame has points.
