@@ -27,35 +27,29 @@ CanonicalSdfTerm::CanonicalSdfTerm(const ShapeNetwork* network,
 }
 
 bool CanonicalSdfTerm::Run(double const* const* parameters,
-                           int begin,
-                           int end,
-                           double* residuals,
-                           const double* residual_weights,
-                           const WeightFunction* weight_function,
-                           double* const* gradients) const {
-  const int count = end - begin;
-  const Eigen::MatrixXd points = points_.middleCols(begin, count);
+                           const SampleRange& range) const {
+  const int count = range.count();
+  const Eigen::MatrixXd points = points_.middleCols(range.begin, count);
   ShapeNetwork::Workspace workspace;
   Eigen::MatrixXd values;
-  const bool backward = TakesGradient(residual_weights, weight_function);
   network_->Values(parameters[0],
                    points,
                    body_pose_,
                    &values,
-                   backward ? &workspace : nullptr);
-  Eigen::Map<Eigen::VectorXd> r(residuals, count);
-  r = weight_ * (values.row(0).transpose() - target_sdf_.segment(begin, count));
+                   range.takes_gradient() ? &workspace : nullptr);
+  Eigen::Map<Eigen::VectorXd> r(range.residuals, count);
+  r = weight_ *
+      (values.row(0).transpose() - target_sdf_.segment(range.begin, count));
   std::vector<double> storage;
-  residual_weights = GradientWeights(
-      residuals, count, residual_weights, weight_function, gradients, &storage);
-  if (residual_weights == nullptr) return r.allFinite();
+  const double* weights = GradientWeights(range, count, &storage);
+  if (weights == nullptr) return r.allFinite();
   const Eigen::MatrixXd value_gradient =
-      weight_ * Eigen::Map<const Eigen::RowVectorXd>(residual_weights, count);
+      weight_ * Eigen::Map<const Eigen::RowVectorXd>(weights, count);
   network_->Backward(parameters[0],
                      workspace,
                      value_gradient,
                      Eigen::MatrixXd(),
-                     gradients[0],
+                     range.gradients[0],
                      nullptr,
                      nullptr);
   return r.allFinite();
@@ -69,14 +63,9 @@ EikonalTerm::EikonalTerm(const ShapeNetwork* network,
       body_pose_(PoseColumn(*network, body_pose)) {}
 
 bool EikonalTerm::Run(double const* const* parameters,
-                      int begin,
-                      int end,
-                      double* residuals,
-                      const double* residual_weights,
-                      const WeightFunction* weight_function,
-                      double* const* gradients) const {
-  const int count = end - begin;
-  const Eigen::MatrixXd points = points_.middleCols(begin, count);
+                      const SampleRange& range) const {
+  const int count = range.count();
+  const Eigen::MatrixXd points = points_.middleCols(range.begin, count);
   ShapeNetwork::Workspace workspace;
   Eigen::MatrixXd values, spatial_gradients;
   network_->ValuesAndGradients(parameters[0],
@@ -85,21 +74,20 @@ bool EikonalTerm::Run(double const* const* parameters,
                                &values,
                                &spatial_gradients,
                                &workspace);
-  Eigen::Map<Eigen::VectorXd> r(residuals, count);
+  Eigen::Map<Eigen::VectorXd> r(range.residuals, count);
   r = weight_ * EikonalResidual(spatial_gradients);
   std::vector<double> storage;
-  residual_weights = GradientWeights(
-      residuals, count, residual_weights, weight_function, gradients, &storage);
-  if (residual_weights == nullptr) return r.allFinite();
+  const double* weights = GradientWeights(range, count, &storage);
+  if (weights == nullptr) return r.allFinite();
   const Eigen::VectorXd residual_gradient =
-      weight_ * Eigen::Map<const Eigen::VectorXd>(residual_weights, count);
+      weight_ * Eigen::Map<const Eigen::VectorXd>(weights, count);
   const Eigen::MatrixXd gradient_gradient =
       EikonalResidualBackward(spatial_gradients, residual_gradient);
   network_->Backward(parameters[0],
                      workspace,
                      Eigen::MatrixXd::Zero(1, count),
                      gradient_gradient,
-                     gradients[0],
+                     range.gradients[0],
                      nullptr,
                      nullptr);
   return r.allFinite();
@@ -116,29 +104,21 @@ SkinningWeightTerm::SkinningWeightTerm(const SkinningNetwork* network,
 }
 
 bool SkinningWeightTerm::Run(double const* const* parameters,
-                             int begin,
-                             int end,
-                             double* residuals,
-                             const double* residual_weights,
-                             const WeightFunction* weight_function,
-                             double* const* gradients) const {
-  const int count = end - begin;
+                             const SampleRange& range) const {
+  const int count = range.count();
   const int num_bones = network_->num_bones();
-  const Eigen::MatrixXd points = points_.middleCols(begin, count);
+  const Eigen::MatrixXd points = points_.middleCols(range.begin, count);
   SkinningNetwork::Workspace workspace;
   Eigen::MatrixXd weights;
-  const bool backward = TakesGradient(residual_weights, weight_function);
-  network_->Weights(
-      parameters[0], points, &weights, backward ? &workspace : nullptr);
-  Eigen::Map<Eigen::MatrixXd> r(residuals, num_bones, count);
-  r = weight_ * (weights - target_weights_.middleCols(begin, count));
+  network_->Weights(parameters[0],
+                    points,
+                    &weights,
+                    range.takes_gradient() ? &workspace : nullptr);
+  Eigen::Map<Eigen::MatrixXd> r(range.residuals, num_bones, count);
+  r = weight_ * (weights - target_weights_.middleCols(range.begin, count));
   std::vector<double> storage;
-  residual_weights = GradientWeights(residuals,
-                                     static_cast<size_t>(num_bones) * count,
-                                     residual_weights,
-                                     weight_function,
-                                     gradients,
-                                     &storage);
+  const double* residual_weights =
+      GradientWeights(range, static_cast<size_t>(num_bones) * count, &storage);
   if (residual_weights == nullptr) return r.allFinite();
   const Eigen::MatrixXd weight_gradient =
       weight_ *
@@ -147,7 +127,7 @@ bool SkinningWeightTerm::Run(double const* const* parameters,
                      workspace,
                      weight_gradient,
                      Eigen::MatrixXd(),
-                     gradients[0],
+                     range.gradients[0],
                      nullptr);
   return r.allFinite();
 }

@@ -37,26 +37,15 @@ class CanonicalTerm : public FusedResidualTerm<Derived> {
         weight_(weight),
         sizes_{network->num_parameters()} {}
 
-  // Whether a Run() with these arguments takes a VJP (so that its forward
-  // pass keeps the network's workspace).
-  static bool TakesGradient(
-      const double* residual_weights,
-      const ResidualTerm::WeightFunction* weight_function) {
-    return residual_weights != nullptr || weight_function != nullptr;
-  }
-  // The VJP weights of a Run() over `size` residuals (ResolveWeights, kept in
-  // `storage`), or null when there is no gradient to take (no weights, or no
-  // gradient wanted for the network's weights).
-  static const double* GradientWeights(
-      const double* residuals,
-      size_t size,
-      const double* residual_weights,
-      const ResidualTerm::WeightFunction* weight_function,
-      double* const* gradients,
-      std::vector<double>* storage) {
-    const double* weights = FusedResidualTerm<Derived>::ResolveWeights(
-        residuals, size, residual_weights, weight_function, storage);
-    return weights != nullptr && gradients[0] != nullptr ? weights : nullptr;
+  // The VJP weights of a Run() over `size` residuals (range.ResolveWeights,
+  // kept in `storage`), or null when there is no gradient to take (no
+  // weights, or no gradient wanted for the network's weights).
+  static const double* GradientWeights(const SampleRange& range,
+                                       size_t size,
+                                       std::vector<double>* storage) {
+    const double* weights = range.ResolveWeights(size, storage);
+    return weights != nullptr && range.gradients[0] != nullptr ? weights
+                                                               : nullptr;
   }
 
   const Network* network_;
@@ -80,13 +69,7 @@ class CanonicalSdfTerm : public CanonicalTerm<CanonicalSdfTerm, ShapeNetwork> {
 
  private:
   friend class FusedResidualTerm<CanonicalSdfTerm>;
-  bool Run(double const* const* parameters,
-           int begin,
-           int end,
-           double* residuals,
-           const double* residual_weights,
-           const WeightFunction* weight_function,
-           double* const* gradients) const;
+  bool Run(double const* const* parameters, const SampleRange& range) const;
 
   Eigen::VectorXd target_sdf_;
   Eigen::MatrixXd body_pose_;
@@ -105,13 +88,7 @@ class EikonalTerm : public CanonicalTerm<EikonalTerm, ShapeNetwork> {
 
  private:
   friend class FusedResidualTerm<EikonalTerm>;
-  bool Run(double const* const* parameters,
-           int begin,
-           int end,
-           double* residuals,
-           const double* residual_weights,
-           const WeightFunction* weight_function,
-           double* const* gradients) const;
+  bool Run(double const* const* parameters, const SampleRange& range) const;
 
   Eigen::MatrixXd body_pose_;
 };
@@ -132,13 +109,7 @@ class SkinningWeightTerm
 
  private:
   friend class FusedResidualTerm<SkinningWeightTerm>;
-  bool Run(double const* const* parameters,
-           int begin,
-           int end,
-           double* residuals,
-           const double* residual_weights,
-           const WeightFunction* weight_function,
-           double* const* gradients) const;
+  bool Run(double const* const* parameters, const SampleRange& range) const;
 
   Eigen::MatrixXd target_weights_;
 };

@@ -38,16 +38,11 @@ struct WantedGradients {
   bool root() const { return block[kSkinningBlock] || pose(); }
 };
 
-WantedGradients Wanted(const double* residual_weights,
-                       const ResidualTerm::WeightFunction* weight_function,
-                       double* const* gradients) {
+WantedGradients Wanted(const SampleRange& range) {
   WantedGradients wanted;
-  if ((residual_weights == nullptr && weight_function == nullptr) ||
-      gradients == nullptr) {
-    return wanted;
-  }
+  if (!range.takes_gradient() || range.gradients == nullptr) return wanted;
   for (int b = 0; b < kNumBlocks; ++b)
-    wanted.block[b] = gradients[b] != nullptr;
+    wanted.block[b] = range.gradients[b] != nullptr;
   return wanted;
 }
 
@@ -366,33 +361,26 @@ DeformedSdfTerm::DeformedSdfTerm(const DeformedAvatarModel& model,
       targets_(std::move(targets)) {}
 
 bool DeformedSdfTerm::Run(double const* const* parameters,
-                          int begin,
-                          int end,
-                          double* residuals,
-                          const double* residual_weights,
-                          const WeightFunction* weight_function,
-                          double* const* gradients) const {
-  const int count = end - begin;
-  const WantedGradients wanted =
-      Wanted(residual_weights, weight_function, gradients);
+                          const SampleRange& range) const {
+  const int count = range.count();
+  const WantedGradients wanted = Wanted(range);
   DeformedForward forward;
   set_num_without_root(SdfForward(model_,
                                   points_,
                                   targets_,
                                   weight_,
                                   parameters,
-                                  begin,
-                                  end,
+                                  range.begin,
+                                  range.end,
                                   wanted,
                                   &forward,
-                                  residuals));
+                                  range.residuals));
   std::vector<double> storage;
-  const double* weights = ResolveWeights(
-      residuals, count, residual_weights, weight_function, &storage);
+  const double* weights = range.ResolveWeights(count, &storage);
   if (weights != nullptr && wanted.any()) {
-    SdfBackward(model_, parameters, weight_, weights, forward, gradients);
+    SdfBackward(model_, parameters, weight_, weights, forward, range.gradients);
   }
-  return Eigen::Map<const Eigen::VectorXd>(residuals, count).allFinite();
+  return Eigen::Map<const Eigen::VectorXd>(range.residuals, count).allFinite();
 }
 
 // Per-sample rows for the pose (72) and translation (3) blocks in one batched
@@ -513,22 +501,19 @@ SurfaceNormalTerm::SurfaceNormalTerm(const DeformedAvatarModel& model,
 // and the two x_c* parts, pulled through the root, again into pose,
 // translation and skinning weights.
 bool SurfaceNormalTerm::Run(double const* const* parameters,
-                            int begin,
-                            int end,
-                            double* residuals,
-                            const double* residual_weights,
-                            const WeightFunction* weight_function,
-                            double* const* gradients) const {
-  const int count = end - begin;
-  const WantedGradients wanted =
-      Wanted(residual_weights, weight_function, gradients);
+                            const SampleRange& range) const {
+  const int begin = range.begin;
+  const int count = range.count();
+  double* const* gradients = range.gradients;
+  const WantedGradients wanted = Wanted(range);
   DeformedForward forward;
-  RunForward(model_, points_, parameters, begin, end, wanted, true, &forward);
+  RunForward(
+      model_, points_, parameters, begin, range.end, wanted, true, &forward);
   const Roots& roots = forward.roots;
   const int m_count = roots.size();
   const BoneTransforms<double>& bones = forward.frame.bones;
 
-  Eigen::Map<Eigen::Matrix3Xd> r(residuals, 3, count);
+  Eigen::Map<Eigen::Matrix3Xd> r(range.residuals, 3, count);
   r.setZero();
   // Roots whose blended normal has no direction count as roots without one.
   std::vector<bool> usable(m_count, false);
@@ -547,11 +532,8 @@ bool SurfaceNormalTerm::Run(double const* const* parameters,
   set_num_without_root(without_root);
 
   std::vector<double> storage;
-  const double* weights = ResolveWeights(residuals,
-                                         static_cast<size_t>(3) * count,
-                                         residual_weights,
-                                         weight_function,
-                                         &storage);
+  const double* weights =
+      range.ResolveWeights(static_cast<size_t>(3) * count, &storage);
   if (weights == nullptr || !wanted.any() || m_count == 0) {
     return r.allFinite();
   }

@@ -142,13 +142,7 @@ class DeformedSdfTerm : public DeformedTerm<DeformedSdfTerm> {
 
  private:
   friend class FusedResidualTerm<DeformedSdfTerm>;
-  bool Run(double const* const* parameters,
-           int begin,
-           int end,
-           double* residuals,
-           const double* residual_weights,
-           const WeightFunction* weight_function,
-           double* const* gradients) const;
+  bool Run(double const* const* parameters, const SampleRange& range) const;
 
   Eigen::VectorXd targets_;  // Empty: all 0.
 };
@@ -197,13 +191,7 @@ class SurfaceNormalTerm : public DeformedTerm<SurfaceNormalTerm> {
 
  private:
   friend class FusedResidualTerm<SurfaceNormalTerm>;
-  bool Run(double const* const* parameters,
-           int begin,
-           int end,
-           double* residuals,
-           const double* residual_weights,
-           const WeightFunction* weight_function,
-           double* const* gradients) const;
+  bool Run(double const* const* parameters, const SampleRange& range) const;
 
   Eigen::Matrix3Xd observed_normals_;
 };

@@ -17,6 +17,7 @@
 #ifndef PINA_CERES_COST_FUNCTIONS_RESIDUAL_TERM_H_
 #define PINA_CERES_COST_FUNCTIONS_RESIDUAL_TERM_H_
 
+#include <cstddef>
 #include <functional>
 #include <vector>
 
@@ -50,10 +51,11 @@ class ResidualTerm {
   // Residuals of [begin, end) and each sample's Jacobian rows for the blocks b
   // with jacobians[b] != null: row k of sample s at
   // jacobians[b] + ((s - begin) * residuals_per_sample() + k) * size_b
-  // (row-major, zero-initialised by the caller). What Ceres residual blocks need
-  // (ResidualTermCache). The default builds every row from a unit-weight VJP of
-  // one sample (samples in parallel); terms whose rows for some blocks come
-  // cheaper in one batched pass (the pose block of a deformed term) override it.
+  // (row-major, zero-initialised by the caller). What Ceres residual blocks
+  // need (ResidualTermCache). The default builds every row from a unit-weight
+  // VJP of one sample (samples in parallel); terms whose rows for some blocks
+  // come cheaper in one batched pass (the pose block of a deformed term)
+  // override it.
   virtual bool EvaluateJacobians(double const* const* parameters,
                                  int begin,
                                  int end,
@@ -86,13 +88,43 @@ class ResidualTerm {
   }
 };
 
+// The samples [begin, end) one FusedResidualTerm::Run() evaluates and what it
+// returns for them: the residuals (Evaluate()'s layout) and, when asked, the
+// VJP into `gradients` (as in Evaluate(); gradients[b] null for blocks not
+// wanted). The VJP weights are either given (`residual_weights`, the Evaluate()
+// path) or derived from the residuals by `weight_function` (the training path,
+// EvaluateWithWeightFunction()): at most one of both is set, neither for
+// residuals only.
+struct SampleRange {
+  int begin = 0;
+  int end = 0;
+  double* residuals = nullptr;
+  const double* residual_weights = nullptr;
+  const ResidualTerm::WeightFunction* weight_function = nullptr;
+  double* const* gradients = nullptr;
+
+  int count() const { return end - begin; }
+  // Whether the Run() takes a VJP (so that its forward pass keeps what the
+  // backward pass needs).
+  bool takes_gradient() const {
+    return residual_weights != nullptr || weight_function != nullptr;
+  }
+  // The VJP weights once the `size` residuals are written: `residual_weights`,
+  // or those `weight_function` derives from them (kept in `storage`); null
+  // when no gradient is wanted.
+  const double* ResolveWeights(size_t size,
+                               std::vector<double>* storage) const {
+    if (weight_function == nullptr) return residual_weights;
+    storage->resize(size);
+    (*weight_function)(residuals, storage->data());
+    return storage->data();
+  }
+};
+
 // Base for batched terms written as one function
-//   bool Run(parameters, begin, end, residuals, residual_weights,
-//   weight_function,
-//            gradients) const
-// that runs the forward pass once, then takes the VJP weights either as given
-// (`residual_weights`) or from `weight_function` (at most one of both is set;
-// neither for residuals only). Both ResidualTerm entry points forward to it.
+//   bool Run(double const* const* parameters, const SampleRange& range) const
+// that runs the forward pass once, then takes the VJP with the range's weights.
+// Both ResidualTerm entry points forward to it.
 template <typename Derived>
 class FusedResidualTerm : public ResidualTerm {
  public:
@@ -102,13 +134,10 @@ class FusedResidualTerm : public ResidualTerm {
                 double* residuals,
                 const double* residual_weights,
                 double* const* gradients) const final {
-    return derived().Run(parameters,
-                         begin,
-                         end,
-                         residuals,
-                         residual_weights,
-                         nullptr,
-                         gradients);
+    return derived().Run(
+        parameters,
+        SampleRange{
+            begin, end, residuals, residual_weights, nullptr, gradients});
   }
   bool EvaluateWithWeightFunction(double const* const* parameters,
                                   int begin,
@@ -116,28 +145,10 @@ class FusedResidualTerm : public ResidualTerm {
                                   double* residuals,
                                   const WeightFunction& weight_function,
                                   double* const* gradients) const final {
-    return derived().Run(parameters,
-                         begin,
-                         end,
-                         residuals,
-                         nullptr,
-                         &weight_function,
-                         gradients);
-  }
-
- protected:
-  // The weights of a Run(): `residual_weights`, or those `weight_function`
-  // derives from the residuals (kept in `storage`); null when no gradient is
-  // wanted.
-  static const double* ResolveWeights(const double* residuals,
-                                      size_t size,
-                                      const double* residual_weights,
-                                      const WeightFunction* weight_function,
-                                      std::vector<double>* storage) {
-    if (weight_function == nullptr) return residual_weights;
-    storage->resize(size);
-    (*weight_function)(residuals, storage->data());
-    return storage->data();
+    return derived().Run(
+        parameters,
+        SampleRange{
+            begin, end, residuals, nullptr, &weight_function, gradients});
   }
 
  private:

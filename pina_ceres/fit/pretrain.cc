@@ -171,23 +171,19 @@ SkinningKlTerm::SkinningKlTerm(const SkinningNetwork* network,
 }
 
 bool SkinningKlTerm::Run(double const* const* parameters,
-                         int begin,
-                         int end,
-                         double* residuals,
-                         const double* residual_weights,
-                         const WeightFunction* weight_function,
-                         double* const* gradients) const {
-  const int count = end - begin;
+                         const SampleRange& range) const {
+  const int count = range.count();
   const double scale = network_->options().logit_scale;
-  const Eigen::MatrixXd points = points_.middleCols(begin, count);
-  const auto target = target_.middleCols(begin, count);
+  const Eigen::MatrixXd points = points_.middleCols(range.begin, count);
+  const auto target = target_.middleCols(range.begin, count);
   // The network's MLP directly, for a log-softmax that stays finite where a
   // weight underflows.
   Mlp::Workspace workspace;
-  const bool backward = TakesGradient(residual_weights, weight_function);
   Eigen::MatrixXd logits;
-  network_->mlp().Forward(
-      parameters[0], points, &logits, backward ? &workspace : nullptr);
+  network_->mlp().Forward(parameters[0],
+                          points,
+                          &logits,
+                          range.takes_gradient() ? &workspace : nullptr);
   // log w = scale l - logsumexp(scale l), per column.
   Eigen::MatrixXd log_weights = scale * logits;
   for (int s = 0; s < count; ++s) {
@@ -195,16 +191,16 @@ bool SkinningKlTerm::Run(double const* const* parameters,
     const double top = column.maxCoeff();
     column.array() -= top + std::log((column.array() - top).exp().sum());
   }
-  Eigen::Map<Eigen::VectorXd> r(residuals, count);
+  Eigen::Map<Eigen::VectorXd> r(range.residuals, count);
   for (int s = 0; s < count; ++s) {
     // KL = -H(t) - sum_b t_b log w_b >= 0 (clamped against rounding).
     const double kl = std::max(
-        0.0, -entropy_[begin + s] - target.col(s).dot(log_weights.col(s)));
+        0.0,
+        -entropy_[range.begin + s] - target.col(s).dot(log_weights.col(s)));
     r[s] = weight_ * std::sqrt(2.0 * kl);
   }
   std::vector<double> storage;
-  residual_weights = GradientWeights(
-      residuals, count, residual_weights, weight_function, gradients, &storage);
+  const double* residual_weights = GradientWeights(range, count, &storage);
   if (residual_weights == nullptr) return r.allFinite();
   // d r_s / d(scaled logits) = weight^2 (w - t) / r_s. Where r_s = 0 the
   // training weight q_s = rho' r_s is 0 as well and q_s / r_s is rho' (1
@@ -215,7 +211,7 @@ bool SkinningKlTerm::Run(double const* const* parameters,
     double factor = 0.0;
     if (r[s] > 0) {
       factor = residual_weights[s] / r[s];
-    } else if (weight_function != nullptr) {
+    } else if (range.weight_function != nullptr) {
       factor = 1.0;
     }
     logit_gradient.col(s) =
@@ -223,7 +219,7 @@ bool SkinningKlTerm::Run(double const* const* parameters,
         (log_weights.col(s).array().exp().matrix() - target.col(s));
   }
   network_->mlp().Backward(
-      parameters[0], workspace, logit_gradient, gradients[0], nullptr);
+      parameters[0], workspace, logit_gradient, range.gradients[0], nullptr);
   return r.allFinite();
 }
 

@@ -72,13 +72,7 @@ class SkinningKlTerm : public CanonicalTerm<SkinningKlTerm, SkinningNetwork> {
 
  private:
   friend class FusedResidualTerm<SkinningKlTerm>;
-  bool Run(double const* const* parameters,
-           int begin,
-           int end,
-           double* residuals,
-           const double* residual_weights,
-           const WeightFunction* weight_function,
-           double* const* gradients) const;
+  bool Run(double const* const* parameters, const SampleRange& range) const;
 
   Eigen::MatrixXd target_;
   Eigen::VectorXd entropy_;  // H(t_s), so that r = 0 at a perfect fit.
