@@ -103,10 +103,8 @@ int Run() {
                                       504.0 * scale,
                                       (640 * scale - 1) / 2,
                                       (576 * scale - 1) / 2};
-    options.subject_name = scenario.substr(0, colon);
-    options.subject = ClothedSubjectPreset(options.subject_name);
-    options.noise_name = scenario.substr(colon + 1);
-    options.noise = SensorNoisePreset(options.noise_name);
+    options.subject = ClothedSubjectPreset(scenario.substr(0, colon));
+    options.noise = SensorNoisePreset(scenario.substr(colon + 1));
     options.write_gt_meshes = false;
     if (!FLAGS_betas.empty()) {
       std::vector<double> betas;
@@ -117,7 +115,7 @@ int Run() {
       options.betas = Eigen::Map<Eigen::VectorXd>(betas.data(), betas.size());
     }
     const std::string dir = JoinPath(
-        FLAGS_work_dir, options.subject_name + "_" + options.noise_name);
+        FLAGS_work_dir, options.subject.preset + "_" + options.noise.preset);
     std::filesystem::remove_all(dir);
     WriteSyntheticSequence(body, options, dir);
     const PoseSequence truth = ReadPoseSequence(JoinPath(dir, "gt_poses.npz"));

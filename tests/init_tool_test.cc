@@ -48,9 +48,7 @@ std::string MakeSequence(const std::string& root) {
     options.poses.translations.push_back(walk.translations[f]);
   }
   options.camera = CameraIntrinsics{160, 144, 126.0, 126.0, 79.5, 71.5};
-  options.subject_name = "naked";
   options.subject = ClothedSubjectPreset("naked");
-  options.noise_name = "clean";
   options.noise = SensorNoisePreset("clean");
   options.write_gt_meshes = false;
   const std::string seq = JoinPath(root, "seq");

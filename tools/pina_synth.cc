@@ -253,7 +253,6 @@ int Run() {
                    " values but the body model has ",
                    body.num_betas(),
                    " shape coefficients");
-  options.subject_name = FLAGS_subject;
   options.subject =
       WithFlag("subject", [] { return ClothedSubjectPreset(FLAGS_subject); });
   options.subject.looseness = FLAGS_looseness;
@@ -272,7 +271,6 @@ int Run() {
                                     0.5 * (FLAGS_image_height - 1)};
   options.camera_distance = FLAGS_camera_distance;
   options.camera_height = FLAGS_camera_height;
-  options.noise_name = FLAGS_noise;
   options.noise =
       WithFlag("noise", [] { return SensorNoisePreset(FLAGS_noise); });
   if (FLAGS_depth_noise >= 0) options.noise.sigma_at_1m = FLAGS_depth_noise;

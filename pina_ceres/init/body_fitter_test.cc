@@ -40,9 +40,7 @@ SyntheticSequenceOptions SmallSequence(const std::string& subject,
     options.poses.translations.push_back(walk.translations[stride * f]);
   }
   options.camera = CameraIntrinsics{320, 288, 252.0, 252.0, 159.5, 143.5};
-  options.subject_name = subject;
   options.subject = ClothedSubjectPreset(subject);
-  options.noise_name = noise;
   options.noise = SensorNoisePreset(noise);
   options.write_gt_meshes = false;
   return options;

@@ -37,9 +37,7 @@ SyntheticSequenceOptions Sequence(const std::string& subject) {
     options.poses.translations.push_back(walk.translations[f]);
   }
   options.camera = kAzureKinectNfovBinned;
-  options.subject_name = subject;
   options.subject = ClothedSubjectPreset(subject);
-  options.noise_name = "clean";
   options.noise = SensorNoisePreset("clean");
   options.write_gt_meshes = false;
   return options;

@@ -210,6 +210,7 @@ ClothedSubjectOptions ClothedSubjectPreset(const std::string& name) {
     throw InputError(
         StrCat("unknown subject '", name, "'; expected one of:", names));
   }
+  options.preset = name;
   return options;
 }
 

@@ -52,6 +52,9 @@ enum class GarmentType {
 };
 
 struct ClothedSubjectOptions {
+  // The preset these options started from (set by ClothedSubjectPreset;
+  // written to seq.flags' comment). The defaults are "skirt"'s.
+  std::string preset = "skirt";
   GarmentType garment = GarmentType::kSkirt;
   // Scales the garments' distance from the body (skirt, dress and hem flare,
   // hood and collar size, wrinkle amplitude); 1 is the preset's design.

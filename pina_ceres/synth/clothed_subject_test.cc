@@ -339,6 +339,14 @@ TEST(ClothedSubject, UnknownPresetIsAnInputError) {
   EXPECT_EQ(ClothedSubjectPreset("dress").garment, GarmentType::kDress);
 }
 
+TEST(ClothedSubject, PresetsRecordTheirNames) {
+  for (const std::string& name : ClothedSubjectNames()) {
+    EXPECT_EQ(ClothedSubjectPreset(name).preset, name);
+  }
+  // The defaults are the skirt's and say so.
+  EXPECT_EQ(ClothedSubjectOptions().preset, "skirt");
+}
+
 TEST(ClothedSubject, ManifoldCheckRejectsOpenAndFlippedMeshes) {
   TriangleMesh box =
       MakeBoxMesh(Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones());

@@ -53,6 +53,7 @@ const std::vector<std::string>& SensorNoiseNames() {
 
 SensorNoiseOptions SensorNoisePreset(const std::string& name) {
   SensorNoiseOptions options;
+  options.preset = name;
   if (name == "clean") return options;
   if (name == "kinect") {
     // Azure Kinect NFOV-like: about 1.5 mm at 1 m, growing with z^2; ToF

@@ -42,6 +42,9 @@ namespace pina {
 
 // Defaults: "clean".
 struct SensorNoiseOptions {
+  // The preset these options started from (set by SensorNoisePreset; written
+  // to seq.flags' comment).
+  std::string preset = "clean";
   double sigma_at_1m = 0.0;    // Metres; sigma(z) = sigma_at_1m * z^2.
   double depth_scale = 0.001;  // Metres per depth unit (quantisation step).
   double grazing_start_degrees = 90.0;  // 90: no grazing-angle dropout.

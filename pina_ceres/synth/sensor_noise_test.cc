@@ -166,6 +166,14 @@ TEST(SensorNoise, EdgeArtefactsStayAtTheSilhouette) {
   EXPECT_GT(mask_changes, 20);
 }
 
+TEST(SensorNoise, PresetsRecordTheirNames) {
+  for (const std::string& name : SensorNoiseNames()) {
+    EXPECT_EQ(SensorNoisePreset(name).preset, name);
+  }
+  // The defaults are the clean sensor's and say so.
+  EXPECT_EQ(SensorNoiseOptions().preset, "clean");
+}
+
 TEST(SensorNoise, UnknownPresetIsAnInputError) {
   EXPECT_THROW(SensorNoisePreset("lidar"), InputError);
 }

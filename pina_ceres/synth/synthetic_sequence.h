@@ -67,9 +67,8 @@ struct SyntheticSequenceOptions {
   // ScaleBodyProportions(body, proportions) (written to gt/body.npz) when
   // they are not the identity.
   BodyProportions proportions;
-  // The clothed subject (ClothedSubjectPreset) and its preset name (for
-  // seq.flags' comment).
-  std::string subject_name = "skirt";
+  // The clothed subject (ClothedSubjectPreset; seq.flags' comment names the
+  // rendered subject's preset).
   ClothedSubjectOptions subject = ClothedSubjectPreset("skirt");
 
   // Azure Kinect NFOV 2x2 binned (320 x 288) by default, which keeps tests and
@@ -87,8 +86,8 @@ struct SyntheticSequenceOptions {
   // camera_height = 0.1 cuts the image at the thighs (hips in view, knees
   // not). A 640 x 480 image is 20 degrees less tall: 0.2 keeps the hips out.
   double camera_height = -0.3;
-  // Depth artefacts and quantisation (noise.depth_scale metres per unit).
-  std::string noise_name = "kinect";
+  // Depth artefacts and quantisation (noise.depth_scale metres per unit;
+  // seq.flags' comment names noise.preset).
   SensorNoiseOptions noise = SensorNoisePreset("kinect");
 
   // Initial-pose noise: every joint's rotation is composed with a random

@@ -33,7 +33,6 @@ const CameraIntrinsics kSmallCamera{320, 288, 252.0, 252.0, 159.5, 143.5};
 TEST(SyntheticSequence, WritesAllFilesAndDepthLiesOnTheBody) {
   SyntheticSequenceOptions options;
   options.num_frames = 3;
-  options.subject_name = "naked";
   options.subject = ClothedSubjectPreset("naked");
   options.noise = SensorNoisePreset("clean");  // Only quantisation.
   options.camera = kSmallCamera;
@@ -313,7 +312,6 @@ TEST(SyntheticSequence, CloseCameraSeesTheUpperBodyOnly) {
 SyntheticSequenceOptions TinyNakedOptions() {
   SyntheticSequenceOptions options;
   options.num_frames = 3;
-  options.subject_name = "naked";
   options.subject = ClothedSubjectPreset("naked");
   options.noise = SensorNoisePreset("clean");
   options.camera = CameraIntrinsics{80, 72, 63.0, 63.0, 39.5, 35.5};
@@ -346,9 +344,11 @@ TEST(SyntheticSequence, EmptyFramesHaveNoPersonAndJointsInViewAreWritten) {
   // The poses of the empty frame are written like any other.
   EXPECT_EQ(ReadPoseSequence(JoinPath(dir, "gt_poses.npz")).num_frames(), 3);
   EXPECT_EQ(ReadPoseSequence(JoinPath(dir, "init_poses.npz")).num_frames(), 3);
-  EXPECT_NE(ReadFileToString(JoinPath(dir, "seq.flags"))
-                .find("frames without the person: 1"),
-            std::string::npos);
+  const std::string flags = ReadFileToString(JoinPath(dir, "seq.flags"));
+  EXPECT_NE(flags.find("frames without the person: 1"), std::string::npos);
+  // The comment names the presets the options came from.
+  EXPECT_NE(flags.find("subject 'naked', noise 'clean'"), std::string::npos)
+      << flags;
   // gt/joints_in_view.npz without the meshes: every joint in view but in the
   // empty frame, and the joints where the body's kinematics put them.
   EXPECT_FALSE(std::filesystem::exists(JoinPath(dir, "gt/train")));
