@@ -133,5 +133,26 @@ TEST(AnimateTool, BadInputsFailWithOneLine) {
       "--mise_upsampling_steps must be in 0..6, got 9");
 }
 
+// The MISE flags, defined beside the tool (tools/mise_flags.cc, shared with
+// pina_fit), are listed among its own flags in name order.
+TEST(AnimateTool, HelpListsTheMiseFlagsAmongItsOwn) {
+  const ToolRun help = RunAnimate(MakeTestDir(), "--help");
+  EXPECT_EQ(help.exit_status, 0) << help.err;
+  const size_t own = help.out.find("\nFlags of pina_animate:\n");
+  const size_t avatar = help.out.find("  --avatar (string");
+  const size_t mise = help.out.find(
+      "  --mise_base_resolution (int32, default 32)\n"
+      "      MISE cells along the canonical box's longest side, coarsest.\n"
+      "  --mise_upsampling_steps (int32, default 2)\n");
+  const size_t motion = help.out.find("  --motion (string");
+  const size_t shared = help.out.find("\nShared flags");
+  ASSERT_NE(own, std::string::npos) << help.out;
+  ASSERT_NE(mise, std::string::npos) << help.out;
+  EXPECT_LT(own, avatar) << help.out;
+  EXPECT_LT(avatar, mise) << help.out;
+  EXPECT_LT(mise, motion) << help.out;
+  EXPECT_LT(motion, shared) << help.out;
+}
+
 }  // namespace
 }  // namespace pina

@@ -32,6 +32,7 @@
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
 #include "pina_ceres/util/tool_main.h"
+#include "tools/mise_flags.h"
 
 DEFINE_string(avatar, "", "The .avatar file to animate.");
 DEFINE_string(motion,
@@ -46,12 +47,6 @@ DEFINE_int32(num_frames,
 DEFINE_double(turn_degrees,
               0.0,
               "Procedural motions: total rotation about the vertical axis.");
-DEFINE_int32(mise_base_resolution,
-             32,
-             "MISE cells along the canonical box's longest side, coarsest.");
-DEFINE_int32(mise_upsampling_steps,
-             2,
-             "MISE subdivisions (final cells = base * 2^steps).");
 
 namespace pina {
 namespace {
@@ -106,8 +101,7 @@ int Run() {
   PINA_INPUT_CHECK(!FLAGS_motion.empty(),
                    "no motion given (--motion=NAME or poses.npz)");
   PINA_INPUT_CHECK(FLAGS_num_frames >= 0, "--num_frames must be >= 0");
-  const MiseOptions mise = MiseOptionsFromFlagValues(
-      FLAGS_mise_base_resolution, FLAGS_mise_upsampling_steps);
+  const MiseOptions mise = MiseOptionsFromFlags();
   // Everything is read before anything is written: bad input leaves no
   // output behind.
   const Avatar avatar = ReadAvatar(avatar_path);

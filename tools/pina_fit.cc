@@ -47,6 +47,7 @@
 #include "pina_ceres/util/file.h"
 #include "pina_ceres/util/parallel.h"
 #include "pina_ceres/util/tool_main.h"
+#include "tools/mise_flags.h"
 
 DEFINE_string(output_dir, "", "Folder for the avatar, poses, meshes, CSVs.");
 DEFINE_string(avatar,
@@ -90,10 +91,6 @@ DEFINE_string(keypoints_dir,
 DEFINE_int32(mesh_every,
              1,
              "Write the posed mesh of every n-th fitted frame (0: none).");
-DEFINE_int32(mise_base_resolution, 32, "MISE coarse cells (longest side).");
-DEFINE_int32(mise_upsampling_steps,
-             2,
-             "MISE subdivisions (final cells = base x 2^steps).");
 DEFINE_uint64(seed, 1, "Random seed.");
 
 namespace pina {
@@ -111,8 +108,7 @@ int Run() {
                    "point counts must be positive");
   PINA_INPUT_CHECK(FLAGS_mesh_every >= 0, "--mesh_every must be >= 0");
   // Validated before the fit, used for the outputs after it.
-  const MiseOptions mise = MiseOptionsFromFlagValues(
-      FLAGS_mise_base_resolution, FLAGS_mise_upsampling_steps);
+  const MiseOptions mise = MiseOptionsFromFlags();
   const Sequence sequence = OpenSequence(options);
   Eigen::Isometry3d cam_from_world =
       SyntheticCamFromWorld(SyntheticSequenceOptions());

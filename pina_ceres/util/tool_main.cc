@@ -164,12 +164,24 @@ std::string ToolHelp(const std::string& program,
   std::vector<gflags::CommandLineFlagInfo> flags;
   gflags::GetAllFlags(&flags);  // Sorted by file, then name.
   const std::set<std::string> library_files = LibraryFlagFiles();
-  std::string own;
+  // The folder of the file named like the program: flags defined beside it
+  // (tools/mise_flags.cc) are the tool's own as well.
+  std::filesystem::path own_folder;
+  for (const gflags::CommandLineFlagInfo& flag : flags) {
+    const std::filesystem::path file(flag.filename);
+    if (file.stem().string() == program) {
+      own_folder = file.parent_path();
+      break;
+    }
+  }
+  std::map<std::string, std::string> own;     // Name -> entry.
   std::map<std::string, std::string> shared;  // File -> entries.
   for (const gflags::CommandLineFlagInfo& flag : flags) {
     if (library_files.count(flag.filename) > 0) continue;
-    if (std::filesystem::path(flag.filename).stem().string() == program) {
-      own += FlagEntry(flag);
+    const std::filesystem::path file(flag.filename);
+    if (file.stem().string() == program ||
+        (!own_folder.empty() && file.parent_path() == own_folder)) {
+      own[flag.name] = FlagEntry(flag);
     } else if (shared_flags == nullptr ||
                std::find(shared_flags->begin(),
                          shared_flags->end(),
@@ -178,7 +190,10 @@ std::string ToolHelp(const std::string& program,
     }
   }
   std::string help = FormattedUsage(program, usage);
-  if (!own.empty()) help += StrCat("\nFlags of ", program, ":\n", own);
+  if (!own.empty()) {
+    help += StrCat("\nFlags of ", program, ":\n");
+    for (const auto& [name, entry] : own) help += entry;
+  }
   for (const auto& [file, entries] : shared) {
     help += StrCat("\nShared flags (", file, "):\n", entries);
   }

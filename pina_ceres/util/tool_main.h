@@ -23,10 +23,11 @@ namespace pina {
 // (wrapped to the terminal's 80 columns), then a blank line and an example,
 // e.g. "Example:\n  pina_prepare --flagfile=data_samples/walk/seq.flags ...";
 // lines that start with a space are printed as they are. --help then lists
-// the tool's own flags (those defined in the file named like the program, e.g.
-// tools/pina_bench.cc), then the project's shared flags by file (e.g.
-// pina_ceres/data/sequence_flags.cc); the flags of glog and gflags themselves
-// appear only under --helpfull.
+// the tool's own flags by name (those defined in the file named like the
+// program, e.g. tools/pina_bench.cc, and in the files beside it, e.g. the
+// MISE flags some tools share, tools/mise_flags.cc), then the project's
+// shared flags by file (e.g. pina_ceres/data/sequence_flags.cc); the flags of
+// glog and gflags themselves appear only under --helpfull.
 int RunTool(int argc,
             char** argv,
             const std::string& usage,
