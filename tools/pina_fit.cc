@@ -165,14 +165,15 @@ int Run() {
         FLAGS_personal_body ? JoinPath(options.output_dir, "body.npz") : "";
     BodyModel fitted_body;
     BodyFitOptions fit_options;
-    fit_options.clothing_aware = DetectLooseClothing(
-        body, fit_options, frames, sequence.camera, cam_from_world);
+    const ClothingDetection detection = DetectLooseClothing(
+        body, fit_options, frames, sequence.camera, cam_from_world, {}, {});
+    fit_options.clothing_aware = detection.loose;
     const BodyFitResult fit = FitSequence(body,
                                           fit_options,
                                           frames,
                                           sequence.camera,
                                           cam_from_world,
-                                          nullptr,
+                                          detection.first_starts,
                                           Eigen::VectorXd(),
                                           personal_path,
                                           &fitted_body);

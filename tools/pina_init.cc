@@ -207,22 +207,31 @@ int Run() {
   fit_options.fit_shape = FLAGS_fit_shape;
   fit_options.num_yaw_candidates = FLAGS_num_yaw_candidates;
   fit_options.clothing_aware = FLAGS_clothing_aware;
-  if (gflags::GetCommandLineFlagInfoOrDie("clothing_aware").is_default) {
-    fit_options.clothing_aware = DetectLooseClothing(
-        body, fit_options, frames, input.camera, input.cam_from_world);
-  }
   PINA_INPUT_CHECK(FLAGS_shape_prior_weight >= 0,
                    "--shape_prior_weight must not be negative");
   fit_options.shape_prior_weight = FLAGS_shape_prior_weight;
-  FramePose first;
+  std::vector<FramePose> first_starts;
   Eigen::VectorXd initial_betas;
   const bool user_start =
       FLAGS_use_init_poses && input.initial_poses.num_frames() > 0;
   if (user_start) {
+    FramePose& first = first_starts.emplace_back();
     first.pose = input.initial_poses.poses[0];
     first.translation = input.initial_poses.translations[0];
     initial_betas = input.initial_poses.betas;
     LOG(INFO) << "frame 0 starts from " << options.init_poses_path;
+  }
+  if (gflags::GetCommandLineFlagInfoOrDie("clothing_aware").is_default) {
+    const ClothingDetection detection =
+        DetectLooseClothing(body,
+                            fit_options,
+                            frames,
+                            input.camera,
+                            input.cam_from_world,
+                            first_starts,
+                            initial_betas);
+    fit_options.clothing_aware = detection.loose;
+    first_starts = detection.first_starts;
   }
   const std::string personal_path =
       FLAGS_personal_body ? JoinPath(options.output_dir, "body.npz") : "";
@@ -232,7 +241,7 @@ int Run() {
                                            frames,
                                            input.camera,
                                            input.cam_from_world,
-                                           user_start ? &first : nullptr,
+                                           first_starts,
                                            initial_betas,
                                            personal_path,
                                            &fitted_body);

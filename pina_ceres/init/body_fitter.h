@@ -215,6 +215,10 @@ struct BodyFitResult {
   // search, the front/back hypotheses, its track), and to the end.
   double first_frame_seconds = 0;
   double total_seconds = 0;
+  // The first usable frame's start hypotheses the fit compared (the given
+  // start, or the automatic start's best and a runner-up facing the other
+  // way that scored nearly as well).
+  std::vector<FramePose> first_starts;
 };
 
 class BodyFitter {
@@ -229,6 +233,13 @@ class BodyFitter {
   // 0; `initial_betas` (may be empty): the starting shape.
   BodyFitResult Fit(const std::vector<FrameObservation>& frames,
                     const FramePose* first_pose,
+                    const Eigen::VectorXd& initial_betas) const;
+  // The same from the first usable frame's start hypotheses: empty, the
+  // automatic start's; one pose, that start; two, starts facing opposite ways
+  // that the first frames decide between (BodyFitResult::first_starts of
+  // another fit of the same frames, which saves its start search).
+  BodyFitResult Fit(const std::vector<FrameObservation>& frames,
+                    const std::vector<FramePose>& first_starts,
                     const Eigen::VectorXd& initial_betas) const;
 
   // Refits every frame from `starts` (e.g. the poses of a fit with another

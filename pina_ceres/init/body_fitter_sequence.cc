@@ -65,7 +65,16 @@ std::pair<FramePose, FrameAssessment> BodyFitter::Track(
 BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
                               const FramePose* first_pose,
                               const Eigen::VectorXd& initial_betas) const {
+  std::vector<FramePose> first_starts;
+  if (first_pose != nullptr) first_starts.push_back(*first_pose);
+  return Fit(frames, first_starts, initial_betas);
+}
+
+BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
+                              const std::vector<FramePose>& given_starts,
+                              const Eigen::VectorXd& initial_betas) const {
   CHECK(!frames.empty());
+  CHECK_LE(given_starts.size(), 2u);
   const auto start = std::chrono::steady_clock::now();
   const int num_frames = static_cast<int>(frames.size());
   BetasVector betas = BetasVector::Zero();
@@ -122,10 +131,8 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
   // runner-up facing the other way that scores nearly as well is tracked
   // over the first frames too and the better hypothesis kept.
   const int f0 = usable[0];
-  std::vector<FramePose> first_starts;
-  if (first_pose != nullptr) {
-    first_starts.push_back(*first_pose);
-  } else {
+  std::vector<FramePose> first_starts = given_starts;
+  if (first_starts.empty()) {
     // The natural pose at every yaw, then the library's poses at the best
     // yaws (a person may start in a squat or with raised arms).
     const std::vector<std::pair<FramePose, double>> candidates =
@@ -148,6 +155,7 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
       }
     }
   }
+  result.first_starts = first_starts;
   // Tracks usable frames [0, end) forward from `first`; returns the summed
   // score.
   bool final_pass = false;  // The last forward pass times its first frame.

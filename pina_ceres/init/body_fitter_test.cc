@@ -18,32 +18,13 @@ namespace {
 using init_testing::CompareFit;
 using init_testing::FitErrors;
 using init_testing::LoadSyntheticFrames;
+using init_testing::SmallSequence;
 
 constexpr double kDegree = M_PI / 180.0;
 
 const BodyModel& Body() {
   static const BodyModel body = MakeDefaultBody();
   return body;
-}
-
-// 320 x 288 (the Kinect NFOV binned 2x2), three frames of
-// a 20-frame walk cycle turning by `turn_degrees` over the 20 frames, every
-// `stride`-th frame.
-SyntheticSequenceOptions SmallSequence(const std::string& subject,
-                                       const std::string& noise,
-                                       int stride = 1,
-                                       double turn_degrees = 90) {
-  SyntheticSequenceOptions options;
-  const PoseSequence walk = MakeProceduralMotion("walk", 20, turn_degrees);
-  for (int f = 0; f < 3; ++f) {
-    options.poses.poses.push_back(walk.poses[stride * f]);
-    options.poses.translations.push_back(walk.translations[stride * f]);
-  }
-  options.camera = CameraIntrinsics{320, 288, 252.0, 252.0, 159.5, 143.5};
-  options.subject = ClothedSubjectPreset(subject);
-  options.noise = SensorNoisePreset(noise);
-  options.write_gt_meshes = false;
-  return options;
 }
 
 BodyFitOptions FastOptions() {

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "pina_ceres/body/body_model.h"
+#include "pina_ceres/body/motion.h"
 #include "pina_ceres/data/rgbd_frame.h"
 #include "pina_ceres/init/body_fitter.h"
 #include "pina_ceres/io/image_io.h"
@@ -21,6 +22,26 @@
 
 namespace pina {
 namespace init_testing {
+
+// 320 x 288 (the Kinect NFOV binned 2x2), three frames of
+// a 20-frame walk cycle turning by `turn_degrees` over the 20 frames, every
+// `stride`-th frame.
+inline SyntheticSequenceOptions SmallSequence(const std::string& subject,
+                                              const std::string& noise,
+                                              int stride = 1,
+                                              double turn_degrees = 90) {
+  SyntheticSequenceOptions options;
+  const PoseSequence walk = MakeProceduralMotion("walk", 20, turn_degrees);
+  for (int f = 0; f < 3; ++f) {
+    options.poses.poses.push_back(walk.poses[stride * f]);
+    options.poses.translations.push_back(walk.translations[stride * f]);
+  }
+  options.camera = CameraIntrinsics{320, 288, 252.0, 252.0, 159.5, 143.5};
+  options.subject = ClothedSubjectPreset(subject);
+  options.noise = SensorNoisePreset(noise);
+  options.write_gt_meshes = false;
+  return options;
+}
 
 // The depth frames of a sequence written by WriteSyntheticSequence, as
 // observations in its world frame.

@@ -319,35 +319,44 @@ void WriteInitPoses(const std::string& path,
   WriteNpz(path, arrays);
 }
 
-bool DetectLooseClothing(const BodyModel& body,
-                         const BodyFitOptions& options,
-                         const std::vector<FrameObservation>& frames,
-                         const CameraIntrinsics& camera,
-                         const Eigen::Isometry3d& cam_from_world,
-                         int num_frames,
-                         double outside_fraction) {
+ClothingDetection DetectLooseClothing(
+    const BodyModel& body,
+    const BodyFitOptions& options,
+    const std::vector<FrameObservation>& frames,
+    const CameraIntrinsics& camera,
+    const Eigen::Isometry3d& cam_from_world,
+    const std::vector<FramePose>& first_starts,
+    const Eigen::VectorXd& initial_betas,
+    int num_frames,
+    double outside_fraction) {
   std::vector<FrameObservation> first;
   for (const FrameObservation& frame : frames) {
     if (static_cast<int>(first.size()) >= num_frames) break;
     if (frame.usable()) first.push_back(frame);
   }
-  if (first.empty()) return options.clothing_aware;
+  ClothingDetection detection;
+  detection.loose = options.clothing_aware;
+  detection.first_starts = first_starts;
+  if (first.empty()) return detection;
   BodyFitOptions plain = options;
   plain.clothing_aware = false;
   plain.verbose = false;
   const BodyFitResult fit = BodyFitter(body, camera, cam_from_world, plain)
-                                .Fit(first, nullptr, Eigen::VectorXd());
+                                .Fit(first, first_starts, initial_betas);
   double sum = 0;
   for (double fraction : fit.outside_fraction) sum += fraction;
-  const double mean = sum / fit.outside_fraction.size();
-  const bool loose = mean > outside_fraction;
-  LOG(INFO) << "clothing: " << 100 * mean << "% of the points of the first "
-            << first.size() << " frames lie beyond "
-            << 1e3 * options.clothing_margin << " mm outside the body ("
-            << (loose ? "loose clothing: clothing-aware fitting"
-                      : "naked or tight: every point treated alike")
-            << ", threshold " << 100 * outside_fraction << "%)";
-  return loose;
+  detection.outside_fraction = sum / fit.outside_fraction.size();
+  detection.loose = detection.outside_fraction > outside_fraction;
+  if (!detection.loose) detection.first_starts = fit.first_starts;
+  LOG(INFO) << "clothing: " << 100 * detection.outside_fraction
+            << "% of the points of the first " << first.size()
+            << " frames lie beyond " << 1e3 * options.clothing_margin
+            << " mm outside the body ("
+            << (detection.loose ? "loose clothing: clothing-aware fitting"
+                                : "naked or tight: every point treated alike")
+            << ", threshold " << 100 * outside_fraction << "%, "
+            << fit.total_seconds << " s)";
+  return detection;
 }
 
 BodyFitResult FitSequence(const BodyModel& body,
@@ -355,12 +364,12 @@ BodyFitResult FitSequence(const BodyModel& body,
                           const std::vector<FrameObservation>& frames,
                           const CameraIntrinsics& camera,
                           const Eigen::Isometry3d& cam_from_world,
-                          const FramePose* first_pose,
+                          const std::vector<FramePose>& first_starts,
                           const Eigen::VectorXd& initial_betas,
                           const std::string& personal_body_path,
                           BodyModel* fitted_body) {
   const BodyFitter fitter(body, camera, cam_from_world, options);
-  BodyFitResult result = fitter.Fit(frames, first_pose, initial_betas);
+  BodyFitResult result = fitter.Fit(frames, first_starts, initial_betas);
   int num_valid = 0;
   for (bool valid : result.valid) num_valid += valid;
   if (personal_body_path.empty() || num_valid == 0) {

@@ -103,17 +103,31 @@ void WriteInitPoses(const std::string& path,
                     bool personal_body = false);
 
 // Whether the subject wears clothing the body cannot explain: the body
-// fitted (clothing_aware off) to the first `num_frames` usable frames, and
-// the mean fraction of their points more than clothing_margin outside it
-// above `outside_fraction` (a naked or tight-clothed subject: a few percent;
-// a skirt or dress: tens of percent). Logs the decision.
-bool DetectLooseClothing(const BodyModel& body,
-                         const BodyFitOptions& options,
-                         const std::vector<FrameObservation>& frames,
-                         const CameraIntrinsics& camera,
-                         const Eigen::Isometry3d& cam_from_world,
-                         int num_frames = 3,
-                         double outside_fraction = 0.08);
+// fitted (clothing_aware off) to the first `num_frames` usable frames from
+// `first_starts` (empty: the automatic start) and `initial_betas`, and the
+// mean fraction of their points more than clothing_margin outside it above
+// `outside_fraction` (a naked or tight-clothed subject: a few percent; a
+// skirt or dress: tens of percent). Logs the decision.
+struct ClothingDetection {
+  bool loose = false;
+  double outside_fraction = 0;  // The mean over the frames.
+  // Not loose: the plain fit's start hypotheses for the first usable frame
+  // (BodyFitResult::first_starts), which the sequence's fit (plain too)
+  // reuses instead of searching again. Loose: the given `first_starts`, since
+  // a clothing-aware fit scores the start's candidates differently (it caps
+  // the distances of points outside the body) and searches again.
+  std::vector<FramePose> first_starts;
+};
+ClothingDetection DetectLooseClothing(
+    const BodyModel& body,
+    const BodyFitOptions& options,
+    const std::vector<FrameObservation>& frames,
+    const CameraIntrinsics& camera,
+    const Eigen::Isometry3d& cam_from_world,
+    const std::vector<FramePose>& first_starts,
+    const Eigen::VectorXd& initial_betas,
+    int num_frames = 3,
+    double outside_fraction = 0.08);
 
 // The body fit of a sequence (BodyFitter::Fit) and, with
 // `personal_body_path` not empty, the personal body (init/personal_shape.h)
@@ -126,7 +140,7 @@ BodyFitResult FitSequence(const BodyModel& body,
                           const std::vector<FrameObservation>& frames,
                           const CameraIntrinsics& camera,
                           const Eigen::Isometry3d& cam_from_world,
-                          const FramePose* first_pose,
+                          const std::vector<FramePose>& first_starts,
                           const Eigen::VectorXd& initial_betas,
                           const std::string& personal_body_path,
                           BodyModel* fitted_body);

@@ -9,8 +9,11 @@
 #include <string>
 #include <vector>
 
+#include "pina_ceres/body/default_body.h"
 #include "pina_ceres/data/prepared_frame.h"
+#include "pina_ceres/init/init_test_util.h"
 #include "pina_ceres/io/image_io.h"
+#include "pina_ceres/synth/synthetic_sequence.h"
 #include "pina_ceres/util/file.h"
 #include "tests/test_util.h"
 
@@ -235,6 +238,54 @@ TEST(LoadFrameObservations, BadImagesAndAMissingKeypointsFolderStayFatal) {
                         sequence, Eigen::Isometry3d::Identity(), 50, "");
                   }),
                   JoinPath(dir, "depth/000001.png") + ": depth image is 20x10");
+}
+
+// The clothing detection tells the skirt from the naked body, and for the
+// naked one its plain fit's start hypotheses, given to the sequence's fit
+// (the same plain fit), give the same poses without a second start search.
+TEST(DetectLooseClothing, TellsASkirtAndItsStartsSaveTheSearch) {
+  const BodyModel body = MakeDefaultBody();
+  BodyFitOptions options;
+  options.max_points = 400;
+  options.max_visible_vertices = 200;
+  options.num_yaw_candidates = 4;  // The walk starts facing the camera.
+  options.verbose = false;
+  for (const std::string subject : {"naked", "skirt"}) {
+    const SyntheticSequenceOptions sequence =
+        init_testing::SmallSequence(subject, "clean", 1, 30);
+    const std::string dir = MakeTestDir();
+    WriteSyntheticSequence(body, sequence, dir);
+    const std::vector<FrameObservation> frames =
+        init_testing::LoadSyntheticFrames(dir, sequence, options.max_points);
+    const Eigen::Isometry3d cam_from_world = SyntheticCamFromWorld(sequence);
+    const ClothingDetection detection = DetectLooseClothing(
+        body, options, frames, sequence.camera, cam_from_world, {}, {});
+    EXPECT_EQ(detection.loose, subject == "skirt")
+        << subject << ": " << detection.outside_fraction;
+    if (detection.loose) {
+      // The clothing-aware fit will search again.
+      EXPECT_TRUE(detection.first_starts.empty());
+      continue;
+    }
+    ASSERT_GE(detection.first_starts.size(), 1u) << subject;
+    BodyFitOptions plain = options;
+    plain.clothing_aware = false;
+    const BodyFitter fitter(body, sequence.camera, cam_from_world, plain);
+    const BodyFitResult searched = fitter.Fit(frames, nullptr, {});
+    const BodyFitResult reused = fitter.Fit(frames, detection.first_starts, {});
+    ASSERT_EQ(searched.first_starts.size(), detection.first_starts.size());
+    for (size_t s = 0; s < searched.first_starts.size(); ++s) {
+      EXPECT_EQ(searched.first_starts[s].pose, detection.first_starts[s].pose);
+    }
+    for (int f = 0; f < 3; ++f) {
+      EXPECT_TRUE(reused.valid[f]) << f;
+      EXPECT_LT((reused.poses.poses[f] - searched.poses.poses[f])
+                    .cwiseAbs()
+                    .maxCoeff(),
+                1e-9)
+          << f;
+    }
+  }
 }
 
 TEST(SelectFramesToFit, LeavesOutFramesWithoutPointsOrAValidPose) {
