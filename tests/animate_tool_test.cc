@@ -10,12 +10,10 @@
 #include <string>
 
 #include "pina_ceres/body/motion.h"
-#include "pina_ceres/field/shape_network.h"
-#include "pina_ceres/field/skinning_network.h"
-#include "pina_ceres/fit/avatar.h"
 #include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/util/file.h"
 #include "tests/test_util.h"
+#include "tests/tiny_avatar.h"
 
 #ifndef PINA_ANIMATE_BINARY
 #error "PINA_ANIMATE_BINARY must name the pina_animate executable"
@@ -28,25 +26,6 @@ namespace fs = std::filesystem;
 
 ToolRun RunAnimate(const std::string& cwd, const std::string& arguments) {
   return RunTool(PINA_ANIMATE_BINARY, cwd, arguments, "OMP_NUM_THREADS=1");
-}
-
-// root/tiny.avatar: a sphere of radius 0.4 about the canonical origin.
-void WriteTinyAvatar(const std::string& root) {
-  Avatar avatar;
-  avatar.shape_options.hidden_widths = {16, 16};
-  avatar.shape_options.skip_layers = {};
-  avatar.shape_options.num_frequencies = 1;
-  avatar.skinning_options.hidden_widths = {16};
-  const ShapeNetwork shape(avatar.shape_options);
-  avatar.shape_parameters.resize(shape.num_parameters());
-  shape.InitializeGeometric(0.4,
-                            1,
-                            avatar.shape_parameters.data(),
-                            /*spherical_quadrature=*/true);
-  const SkinningNetwork skinning(avatar.skinning_options);
-  avatar.skinning_parameters.resize(skinning.num_parameters());
-  skinning.Initialize(1, avatar.skinning_parameters.data());
-  WriteAvatar(JoinPath(root, "tiny.avatar"), avatar);
 }
 
 const char kSmallMise[] = " --mise_base_resolution=8 --mise_upsampling_steps=2";
@@ -73,7 +52,7 @@ void ExpectOneLineErrorAndNoOutput(const ToolRun& result,
 
 TEST(AnimateTool, WritesOneMeshPerFrameOfAProceduralMotion) {
   const std::string root = MakeTestDir();
-  WriteTinyAvatar(root);
+  WriteTinyAvatar(JoinPath(root, "tiny.avatar"));
   const ToolRun result = RunAnimate(
       root,
       std::string("--avatar=tiny.avatar --motion=squat --num_frames=2 "
@@ -85,7 +64,7 @@ TEST(AnimateTool, WritesOneMeshPerFrameOfAProceduralMotion) {
 
 TEST(AnimateTool, WritesOneMeshPerFrameOfAPoseSequence) {
   const std::string root = MakeTestDir();
-  WriteTinyAvatar(root);
+  WriteTinyAvatar(JoinPath(root, "tiny.avatar"));
   WritePoseSequence(JoinPath(root, "reach.npz"),
                     MakeProceduralMotion("reach", 5));
   const ToolRun result = RunAnimate(
@@ -99,7 +78,7 @@ TEST(AnimateTool, WritesOneMeshPerFrameOfAPoseSequence) {
 
 TEST(AnimateTool, BadInputsFailWithOneLine) {
   const std::string root = MakeTestDir();
-  WriteTinyAvatar(root);
+  WriteTinyAvatar(JoinPath(root, "tiny.avatar"));
   const std::string out = JoinPath(root, "out");
   ExpectOneLineErrorAndNoOutput(
       RunAnimate(root,

@@ -53,48 +53,12 @@ namespace {
 
 constexpr int kDefaultProceduralFrames = 60;
 
-bool EndsWith(const std::string& text, const std::string& suffix) {
-  return text.size() >= suffix.size() &&
-         text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
-PoseSequence LoadMotion(const std::string& motion, int num_frames) {
-  if (EndsWith(motion, ".npz")) {
-    PoseSequence sequence = ReadPoseSequence(motion);
-    PINA_INPUT_CHECK(num_frames <= sequence.num_frames(),
-                     motion,
-                     ": --num_frames=",
-                     num_frames,
-                     " but the sequence has ",
-                     sequence.num_frames(),
-                     " frames");
-    if (num_frames > 0) {
-      sequence.poses.resize(num_frames);
-      sequence.translations.resize(num_frames);
-    }
-    return sequence;
-  }
-  const std::vector<std::string>& names = ProceduralMotionNames();
-  if (std::find(names.begin(), names.end(), motion) == names.end()) {
-    std::string list;
-    for (const std::string& name : names) list += " " + name;
-    PINA_INPUT_CHECK(false,
-                     "--motion: unknown motion '",
-                     motion,
-                     "'; expected a pose-sequence .npz or one of:",
-                     list);
-  }
-  return MakeProceduralMotion(
-      motion,
-      num_frames > 0 ? num_frames : kDefaultProceduralFrames,
-      FLAGS_turn_degrees);
-}
-
 int Run() {
   const std::string output_dir = ResolveFlagPath("output_dir");
   const std::string avatar_path = ResolveFlagPath("avatar");
-  const std::string motion_name =
-      EndsWith(FLAGS_motion, ".npz") ? ResolveFlagPath("motion") : FLAGS_motion;
+  const std::string motion_name = IsPoseSequenceFile(FLAGS_motion)
+                                      ? ResolveFlagPath("motion")
+                                      : FLAGS_motion;
   PINA_INPUT_CHECK(!output_dir.empty(),
                    "no output folder given (--output_dir)");
   PINA_INPUT_CHECK(!avatar_path.empty(), "no avatar given (--avatar)");
@@ -105,23 +69,15 @@ int Run() {
   // Everything is read before anything is written: bad input leaves no
   // output behind.
   const Avatar avatar = ReadAvatar(avatar_path);
-  PINA_INPUT_CHECK(avatar.skinning_options.num_bones == kNumJoints,
-                   avatar_path,
-                   ": the skinning network has ",
-                   avatar.skinning_options.num_bones,
-                   " bones, expected ",
-                   kNumJoints);
   const std::string body_path = FLAGS_body_model.empty()
                                     ? avatar.body_model
                                     : ResolveFlagPath("body_model");
   const BodyModel body = LoadBodyModelOrDefault(body_path);
-  PINA_INPUT_CHECK(avatar.betas.size() <= body.num_betas(),
-                   avatar_path,
-                   ": ",
-                   avatar.betas.size(),
-                   " betas but the body model has ",
-                   body.num_betas());
-  const PoseSequence motion = LoadMotion(motion_name, FLAGS_num_frames);
+  CheckAvatarMatchesBody(avatar, avatar_path, body);
+  const PoseSequence motion = LoadMotion(motion_name,
+                                         FLAGS_num_frames,
+                                         kDefaultProceduralFrames,
+                                         FLAGS_turn_degrees);
 
   const std::string mesh_dir = JoinPath(output_dir, "meshes");
   CreateDirectories(mesh_dir);

@@ -3,6 +3,7 @@
 #include <glog/logging.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -279,6 +280,48 @@ PoseSequence MakeProceduralMotion(const std::string& name,
                          : Eigen::Vector3d(0, -PelvisDrop(name, phase), 0));
   }
   return sequence;
+}
+
+bool IsPoseSequenceFile(const std::string& motion) {
+  const std::string suffix = ".npz";
+  return motion.size() >= suffix.size() &&
+         motion.compare(motion.size() - suffix.size(), suffix.size(), suffix) ==
+             0;
+}
+
+PoseSequence LoadMotion(const std::string& motion,
+                        int num_frames,
+                        int default_num_frames,
+                        double turn_degrees) {
+  CHECK_GE(num_frames, 0);
+  CHECK_GT(default_num_frames, 0);
+  if (IsPoseSequenceFile(motion)) {
+    PoseSequence sequence = ReadPoseSequence(motion);
+    PINA_INPUT_CHECK(num_frames <= sequence.num_frames(),
+                     motion,
+                     ": --num_frames=",
+                     num_frames,
+                     " but the sequence has ",
+                     sequence.num_frames(),
+                     " frames");
+    if (num_frames > 0) {
+      sequence.poses.resize(num_frames);
+      sequence.translations.resize(num_frames);
+    }
+    return sequence;
+  }
+  const std::vector<std::string>& names = ProceduralMotionNames();
+  if (std::find(names.begin(), names.end(), motion) == names.end()) {
+    std::string list;
+    for (const std::string& name : names) list += " " + name;
+    PINA_INPUT_CHECK(false,
+                     "--motion: unknown motion '",
+                     motion,
+                     "'; expected a pose-sequence .npz or one of:",
+                     list);
+  }
+  return MakeProceduralMotion(
+      motion, num_frames > 0 ? num_frames : default_num_frames, turn_degrees);
 }
 
 PoseSequence ReadPoseSequence(const std::string& path) {

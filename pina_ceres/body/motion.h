@@ -64,6 +64,18 @@ PoseSequence MakeProceduralMotion(const std::string& name,
 // radians.
 Eigen::Vector3d EulerXYZToAxisAngle(double rx, double ry, double rz);
 
+// A motion as the tools take it (--motion): a pose-sequence .npz (a name that
+// IsPoseSequenceFile) cut to its first `num_frames` frames (0 = all; more than
+// it has is an InputError naming the file), or a procedural motion of
+// `num_frames` frames (0 = default_num_frames) turning by `turn_degrees`. An
+// unknown motion name is an InputError listing the procedural names.
+PoseSequence LoadMotion(const std::string& motion,
+                        int num_frames,
+                        int default_num_frames,
+                        double turn_degrees = 0.0);
+// Whether `motion` names a pose-sequence file (ends with ".npz").
+bool IsPoseSequenceFile(const std::string& motion);
+
 // Reads/writes the layout above. Reading checks shapes, finite values and N > 0
 // and throws InputError naming the file and the array.
 PoseSequence ReadPoseSequence(const std::string& path);

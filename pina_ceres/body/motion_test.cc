@@ -234,6 +234,28 @@ TEST(Motion, PoseSequenceRoundTrip) {
   EXPECT_EQ(read.betas, motion.betas);
 }
 
+// LoadMotion, what the tools' --motion reads: a name or a pose-sequence file.
+TEST(Motion, LoadMotionTakesANameOrAPoseSequenceFile) {
+  EXPECT_TRUE(IsPoseSequenceFile("dir/poses.npz"));
+  EXPECT_FALSE(IsPoseSequenceFile("squat"));
+  EXPECT_EQ(LoadMotion("squat", 0, 9).num_frames(), 9);
+  const PoseSequence squat = LoadMotion("squat", 4, 9, 30.0);
+  ASSERT_EQ(squat.num_frames(), 4);
+  EXPECT_EQ(squat.poses[3], MakeProceduralMotion("squat", 4, 30.0).poses[3]);
+  const std::string path = JoinPath(MakeTestDir(), "poses.npz");
+  WritePoseSequence(path, MakeProceduralMotion("reach", 5));
+  EXPECT_EQ(LoadMotion(path, 0, 9).num_frames(), 5);
+  EXPECT_EQ(LoadMotion(path, 2, 9).translations.size(), 2u);
+  EXPECT_NE(InputErrorMessage([&] {
+              LoadMotion(path, 6, 9);
+            }).find("--num_frames=6 but the sequence has 5 frames"),
+            std::string::npos);
+  EXPECT_NE(InputErrorMessage([] {
+              LoadMotion("moonwalk", 0, 9);
+            }).find("unknown motion 'moonwalk'"),
+            std::string::npos);
+}
+
 TEST(Motion, ReadsAmassLayoutAndRejectsBadShapes) {
   const std::string dir = MakeTestDir();
   NpzArchive amass;

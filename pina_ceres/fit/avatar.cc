@@ -233,4 +233,21 @@ Avatar ReadAvatar(const std::string& path) {
   return avatar;
 }
 
+void CheckAvatarMatchesBody(const Avatar& avatar,
+                            const std::string& avatar_path,
+                            const BodyModel& body) {
+  PINA_INPUT_CHECK(avatar.skinning_options.num_bones == kNumJoints,
+                   avatar_path,
+                   ": the skinning network has ",
+                   avatar.skinning_options.num_bones,
+                   " bones, expected ",
+                   kNumJoints);
+  PINA_INPUT_CHECK(avatar.betas.size() <= body.num_betas(),
+                   avatar_path,
+                   ": ",
+                   avatar.betas.size(),
+                   " betas but the body model has ",
+                   body.num_betas());
+}
+
 }  // namespace pina

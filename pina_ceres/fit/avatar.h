@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "pina_ceres/body/body_model.h"
 #include "pina_ceres/body/skeleton.h"
 #include "pina_ceres/field/shape_network.h"
 #include "pina_ceres/field/skinning_network.h"
@@ -42,6 +43,13 @@ struct Avatar {
 // Atomic write (temporary file, then rename).
 void WriteAvatar(const std::string& path, const Avatar& avatar);
 Avatar ReadAvatar(const std::string& path);
+
+// Throws InputError naming `avatar_path` unless the avatar can be posed on
+// `body` (the body model it was learned on, or one given instead): its
+// skinning network has 24 bones and the body has at least its betas.
+void CheckAvatarMatchesBody(const Avatar& avatar,
+                            const std::string& avatar_path,
+                            const BodyModel& body);
 
 }  // namespace pina
 

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <random>
 
+#include "pina_ceres/body/default_body.h"
 #include "pina_ceres/util/file.h"
 #include "tests/test_util.h"
 
@@ -90,6 +91,23 @@ TEST(Avatar, BadFilesAreInputErrorsNamingTheFile) {
   EXPECT_NE(InputErrorMessage([&] {
               ReadAvatar(JoinPath(dir, "missing.avatar"));
             }).find("missing.avatar"),
+            std::string::npos);
+}
+
+TEST(Avatar, MustMatchTheBodyItIsPosedOn) {
+  const BodyModel body = MakeDefaultBody();
+  Avatar avatar;
+  CheckAvatarMatchesBody(avatar, "a.avatar", body);
+  avatar.betas = Eigen::VectorXd::Zero(body.num_betas() + 1);
+  EXPECT_NE(InputErrorMessage([&] {
+              CheckAvatarMatchesBody(avatar, "a.avatar", body);
+            }).find("a.avatar: 11 betas but the body model has 10"),
+            std::string::npos);
+  avatar.betas.resize(0);
+  avatar.skinning_options.num_bones = 20;
+  EXPECT_NE(InputErrorMessage([&] {
+              CheckAvatarMatchesBody(avatar, "a.avatar", body);
+            }).find("a.avatar: the skinning network has 20 bones, expected 24"),
             std::string::npos);
 }
 
