@@ -15,6 +15,9 @@ find_library(PINA_LZ4_LIBRARY lz4 REQUIRED)
 set(PINA_PCL_FLANN_LIBRARIES ${PINA_PCL_FILTERS_LIBRARY} ${PINA_PCL_COMMON_LIBRARY}
     ${PINA_LZ4_LIBRARY})
 find_package(ZLIB REQUIRED)
+# Debian's libtinygltf-dev: tinygltf built as a shared library (its JSON and
+# image dependencies are inside it), used privately by the fit module.
+find_package(TinyGLTF REQUIRED)
 find_package(OpenMP REQUIRED)
 if(PINA_BUILD_TESTS)
   find_package(GTest REQUIRED)

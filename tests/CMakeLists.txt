@@ -39,6 +39,10 @@ if(PINA_BUILD_TOOLS)
   # pina_animate on a tiny avatar.
   pina_add_tool_test(tests_animate_tool_test animate_tool_test.cc
     TOOLS pina_animate)
+  # pina_export on a tiny avatar; reads the .glb back with tinygltf.
+  pina_add_tool_test(tests_export_tool_test export_tool_test.cc
+    TOOLS pina_export)
+  target_link_libraries(tests_export_tool_test PRIVATE TinyGLTF::TinyGLTF)
   # pina_fit: the body fit when no poses are given, invalid frames, bad input.
   pina_add_tool_test(tests_fit_tool_test fit_tool_test.cc TOOLS pina_fit)
 endif()

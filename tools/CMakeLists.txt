@@ -11,10 +11,10 @@ endforeach()
 
 # Flags some of the tools share, defined once and compiled into those tools
 # only (flags defined in pina_ceres would be registered by every tool): the
-# MISE flags (mise_flags.h) of pina_fit and pina_animate.
+# MISE flags (mise_flags.h) of pina_fit, pina_animate and pina_export.
 add_library(pina_tool_mise_flags OBJECT mise_flags.cc)
 target_link_libraries(pina_tool_mise_flags PUBLIC pina_ceres)
 pina_project_warnings(pina_tool_mise_flags)
-foreach(tool pina_fit pina_animate)
+foreach(tool pina_fit pina_animate pina_export)
   target_link_libraries(${tool} PRIVATE pina_tool_mise_flags)
 endforeach()

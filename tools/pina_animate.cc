@@ -69,11 +69,8 @@ int Run() {
   // Everything is read before anything is written: bad input leaves no
   // output behind.
   const Avatar avatar = ReadAvatar(avatar_path);
-  const std::string body_path = FLAGS_body_model.empty()
-                                    ? avatar.body_model
-                                    : ResolveFlagPath("body_model");
-  const BodyModel body = LoadBodyModelOrDefault(body_path);
-  CheckAvatarMatchesBody(avatar, avatar_path, body);
+  const BodyModel body =
+      LoadAvatarBodyModel(avatar, avatar_path, ResolveFlagPath("body_model"));
   const PoseSequence motion = LoadMotion(motion_name,
                                          FLAGS_num_frames,
                                          kDefaultProceduralFrames,

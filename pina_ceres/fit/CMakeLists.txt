@@ -1,4 +1,7 @@
+# tinygltf (the .glb writer of gltf_export.cc) is private: users of the
+# installed package need not have it. The tests read the files back with it.
 pina_add_module(fit
   DEPS pina_ceres_cost_functions pina_ceres_field Ceres::ceres
-  PRIVATE_DEPS ${OpenCV_LIBS}
-  PRIVATE_INCLUDES ${OpenCV_INCLUDE_DIRS})
+  PRIVATE_DEPS ${OpenCV_LIBS} TinyGLTF::TinyGLTF
+  PRIVATE_INCLUDES ${OpenCV_INCLUDE_DIRS}
+  TEST_DEPS TinyGLTF::TinyGLTF)

@@ -250,4 +250,13 @@ void CheckAvatarMatchesBody(const Avatar& avatar,
                    body.num_betas());
 }
 
+BodyModel LoadAvatarBodyModel(const Avatar& avatar,
+                              const std::string& avatar_path,
+                              const std::string& body_model_path) {
+  BodyModel body = LoadBodyModelOrDefault(
+      body_model_path.empty() ? avatar.body_model : body_model_path);
+  CheckAvatarMatchesBody(avatar, avatar_path, body);
+  return body;
+}
+
 }  // namespace pina

@@ -51,6 +51,14 @@ void CheckAvatarMatchesBody(const Avatar& avatar,
                             const std::string& avatar_path,
                             const BodyModel& body);
 
+// The body model to pose `avatar` (read from `avatar_path`) on: the one at
+// `body_model_path`, or when that is empty the avatar's own
+// (Avatar::body_model; the default body when that is empty too), checked by
+// CheckAvatarMatchesBody.
+BodyModel LoadAvatarBodyModel(const Avatar& avatar,
+                              const std::string& avatar_path,
+                              const std::string& body_model_path);
+
 }  // namespace pina
 
 #endif  // PINA_CERES_FIT_AVATAR_H_

@@ -111,5 +111,17 @@ TEST(Avatar, MustMatchTheBodyItIsPosedOn) {
             std::string::npos);
 }
 
+TEST(Avatar, BodyModelIsTheGivenOneOrTheAvatars) {
+  Avatar avatar;
+  EXPECT_EQ(LoadAvatarBodyModel(avatar, "a.avatar", "").source, "default");
+  const std::string path = JoinPath(MakeTestDir(), "body.npz");
+  WriteBodyModel(path, MakeDefaultBody());
+  EXPECT_EQ(LoadAvatarBodyModel(avatar, "a.avatar", path).source, path);
+  avatar.body_model = path;
+  EXPECT_EQ(LoadAvatarBodyModel(avatar, "a.avatar", "").source, path);
+  avatar.body_model = path + ".missing";
+  EXPECT_THROW(LoadAvatarBodyModel(avatar, "a.avatar", ""), InputError);
+}
+
 }  // namespace
 }  // namespace pina
