@@ -86,6 +86,8 @@ class MeshDistanceField {
  private:
   static constexpr int kGroupSize = 8;
   static constexpr int kNodeWidth = 4;
+  // Deepest build tree (BuildTree checks it); sizes the traversal's stacks.
+  static constexpr int kMaxDepth = 60;
 
   // Four child boxes per node (single precision, relative to center_, structure
   // of arrays: one SSE register per bound) in two cache lines.
@@ -100,15 +102,15 @@ class MeshDistanceField {
   // Up to kGroupSize triangles, one per lane, in single precision relative to
   // center_, structure of arrays (one AVX register per field). The corners are
   // renamed so that `a` has the largest angle: the interior test is then well
-  // conditioned unless the triangle is a needle (see GroupDistances2 in the .cc
-  // file).
+  // conditioned unless the triangle is a needle (see GroupDistances2 in
+  // mesh_distance_query.cc).
   struct alignas(64) TriangleGroup {
     // clang-format off
     enum Field {
       kAx, kAy, kAz,  // Corner a.
       kUx, kUy, kUz,  // u = b - a.
       kVx, kVy, kVz,  // v = c - a.
-      kNx, kNy, kNz,  // Unit normal (0 when not reliable, see the .cc file).
+      kNx, kNy, kNz,  // Unit normal (0 when not reliable, see MakeGroup).
       kInteriorUU,    // (u.u, u.v, v.v) / det, det = (u.u)(v.v) - (u.v)^2;
       kInteriorUV,    // 0 for needles.
       kInteriorVV,
@@ -125,10 +127,11 @@ class MeshDistanceField {
   struct LeafTriangle {
     Eigen::Vector3d a, b, c;
   };
-  // Binary median-split tree, collapsed into the 4-wide nodes_ (defined in the
-  // .cc file).
+  // Binary median-split tree, collapsed into the 4-wide nodes_ (defined in
+  // mesh_distance.cc).
   struct BuildNode;
-  // The state of one query: its float bound and candidate triangles.
+  // The state of one query: its float bound and candidate triangles (defined
+  // in mesh_distance_query.cc).
   struct Search;
 
   // Median split on the longest centroid axis of faces order[begin, end);
