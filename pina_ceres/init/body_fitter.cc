@@ -234,6 +234,16 @@ void BodyFitter::AddDataTerms(
           ? parts->ScaledCauchy(options_.outside_robust_scale,
                                 options_.point_to_surface_weight / num_points)
           : surface_loss;
+  // Points on a limb the body has missed (FrameObservation::on_thin_part)
+  // outside the body pull from further away: a raised arm the body still
+  // holds down lies tens of centimetres from it. Only for a naked or tight
+  // subject: on a clothed one a thin part may be a garment's (a flap seen
+  // edge-on, a sleeve), which would then pull a limb away.
+  ceres::LossFunction* limb_loss =
+      options_.limb_robust_scale > 0 && !options_.clothing_aware
+          ? parts->ScaledCauchy(options_.limb_robust_scale,
+                                options_.point_to_surface_weight / num_points)
+          : surface_loss;
   const double outside_margin = clothing_aware && options_.clothing_margin > 0
                                     ? options_.clothing_margin
                                     : std::numeric_limits<double>::infinity();
@@ -265,7 +275,8 @@ void BodyFitter::AddDataTerms(
             options_.tangent_weight,
             1.0,
             on_limb ? 1.0 : outside_weight),
-        outside > 0 && !on_limb ? surface_outside_loss : surface_loss,
+        on_limb ? (outside > 0 ? limb_loss : surface_loss)
+                : (outside > 0 ? surface_outside_loss : surface_loss),
         blocks);
   }
 

@@ -80,6 +80,14 @@ struct BodyFitOptions {
   double keypoint_weight = 0.5;
   double tangent_weight = 0.0;  // PointDistanceCost's (0: point-to-plane).
   double robust_scale = 0.02;   // Cauchy scale, metres.
+  // The Cauchy scale (metres) of observed points on a limb
+  // (FrameObservation::on_thin_part) outside the body when clothing_aware is
+  // off (a naked or tight subject), so that a limb the body has missed by
+  // tens of centimetres still pulls (a raised arm held down); <= 0, or a
+  // clothing-aware fit: robust_scale. At 0.05 the squat with raised arms at
+  // 320 x 288 goes from 48.9 to 22.4 mm MPJPE; on the dress (clothing-aware)
+  // it would cost 37.5 -> 79.3 mm, hence naked only (BENCHMARKS.md, issue 10).
+  double limb_robust_scale = 0.05;
   // Clothing-aware iterations (all but the first outer iteration of a
   // tracking solve, and the refinement and joint passes, when the fit is near
   // its solution) treat observed points outside the body differently: beyond

@@ -154,7 +154,10 @@ TEST(BodyFitter, RecoversShapeCoefficientsOnCleanDepth) {
 // every yaw misses the arms, so the library's poses must be tried at the best
 // yaws and placed for their own extent (a squat's pelvis is far below the
 // cloud's centre). `frame` 0 stands, 6 is the deepest squat.
-FitErrors FitOverheadSquatFrame(int frame, bool use_pose_library) {
+FitErrors FitOverheadSquatFrame(
+    int frame,
+    bool use_pose_library,
+    double limb_robust_scale = BodyFitOptions().limb_robust_scale) {
   SyntheticSequenceOptions sequence = SmallSequence("naked", "kinect");
   const PoseSequence squat = MakeProceduralMotion("squat_arms_up", 12, 0);
   sequence.poses.poses = {squat.poses[frame]};
@@ -166,6 +169,7 @@ FitErrors FitOverheadSquatFrame(int frame, bool use_pose_library) {
   BodyFitOptions options = FastOptions();
   options.clothing_aware = false;
   options.use_pose_library = use_pose_library;
+  options.limb_robust_scale = limb_robust_scale;
   return RunCase(sequence, options).errors;
 }
 
@@ -182,7 +186,58 @@ TEST(BodyFitter, FindsRaisedArmsAndASquatFromTheAutomaticStart) {
           << "frame " << frame << ", " << kJointNames[wrist];
     }
   }
-  EXPECT_GT(FitOverheadSquatFrame(0, false).mpjpe, 0.1);
+  EXPECT_GT(FitOverheadSquatFrame(0, false, 0.0).mpjpe, 0.1);
+}
+
+// A tracked arm that lags far behind (the previous frame's arm, a raised arm
+// still held 60 degrees lower): the arm's points, a thin part of the
+// silhouette tens of centimetres from the body's arm, pull it up only with
+// the limbs' long-range scale (BodyFitOptions::limb_robust_scale).
+double LaggingArmWristError(double limb_robust_scale) {
+  SyntheticSequenceOptions sequence = SmallSequence("naked", "kinect");
+  const PoseSequence squat = MakeProceduralMotion("squat_arms_up", 12, 0);
+  sequence.poses.poses = {squat.poses[0]};
+  sequence.poses.translations = {squat.translations[0]};
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(Body(), sequence, dir);
+  BodyFitOptions options = FastOptions();
+  options.clothing_aware = false;
+  options.limb_robust_scale = limb_robust_scale;
+  const std::vector<FrameObservation> frames =
+      LoadSyntheticFrames(dir, sequence, options.max_points);
+  FramePose start;
+  start.pose = squat.poses[0];
+  start.translation = squat.translations[0];
+  constexpr int kLeftShoulder = 16;
+  const Eigen::Vector3d shoulder = start.pose.segment<3>(3 * kLeftShoulder);
+  const Eigen::Matrix3d lowered =
+      Eigen::AngleAxisd(60 * kDegree, Eigen::Vector3d::UnitZ()) *
+      Eigen::AngleAxisd(shoulder.norm(), shoulder.normalized())
+          .toRotationMatrix();
+  const Eigen::AngleAxisd axis_angle(lowered);
+  start.pose.segment<3>(3 * kLeftShoulder) =
+      axis_angle.angle() * axis_angle.axis();
+  const BodyFitter fitter(
+      Body(), sequence.camera, SyntheticCamFromWorld(sequence), options);
+  const BodyFitResult fit = fitter.Fit(frames, &start, Eigen::VectorXd());
+  const FitErrors errors =
+      CompareFit(Body(),
+                 fit.poses,
+                 ReadPoseSequence(JoinPath(dir, "gt_poses.npz")),
+                 Eigen::VectorXd());
+  return errors.mean_position_error[20];  // Left wrist.
+}
+
+TEST(BodyFitter, LimbPointsPullALaggingArmFromFarAway) {
+  const double with_limbs = LaggingArmWristError(0.05);
+  const double without = LaggingArmWristError(0.0);
+  std::printf(
+      "lagging arm: left wrist %.1f mm with the limbs' scale, %.1f mm "
+      "without\n",
+      1e3 * with_limbs,
+      1e3 * without);
+  EXPECT_LT(with_limbs, 0.05);
+  EXPECT_GT(without, 2 * with_limbs);
 }
 
 // A loose garment (skirt and hair from synth/clothed_subject.h) with sensor
