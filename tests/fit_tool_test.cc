@@ -13,6 +13,8 @@
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/fit/avatar.h"
 #include "pina_ceres/geometry/mesh_io.h"
+#include "pina_ceres/io/image_io.h"
+#include "pina_ceres/io/loss_plot.h"
 #include "pina_ceres/io/npz.h"
 #include "pina_ceres/synth/synthetic_sequence.h"
 #include "pina_ceres/util/file.h"
@@ -83,6 +85,12 @@ TEST(FitTool, WithoutInitialPosesFitsTheBodyAndWritesTheAvatar) {
   const std::string losses = ReadFileToString(JoinPath(out, "losses.csv"));
   EXPECT_NE(losses.find("\nposes,0,"), std::string::npos);
   EXPECT_NE(losses.find("\nnetworks,0,"), std::string::npos);
+  // Its curves beside it.
+  const Image<uint8_t> plot = ReadColorImage(JoinPath(out, "losses.png"));
+  EXPECT_EQ(plot.width, LossPlotOptions().width);
+  EXPECT_EQ(plot.height, LossPlotOptions().height);
+  EXPECT_GT(std::count(plot.pixels.begin(), plot.pixels.end(), uint8_t{255}),
+            0);
   const std::string errors =
       ReadFileToString(JoinPath(out, "frame_errors.csv"));
   EXPECT_EQ(std::count(errors.begin(), errors.end(), '\n'), 3) << errors;

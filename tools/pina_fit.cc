@@ -14,8 +14,9 @@
 // frame, layout of ReadPoseSequence, plus valid and mean_abs_sdf (metres)),
 // OUT/canonical.ply (the avatar in canonical space), OUT/meshes/NNNNNN.ply (the
 // avatar posed at every --mesh_every-th fitted frame, world coordinates),
-// OUT/losses.csv (stage, round, iteration, seconds, loss), OUT/preview.png (the
-// canonical avatar and four posed frames), OUT/frame_errors.csv
+// OUT/losses.csv (stage, round, iteration, seconds, loss), OUT/losses.png (its
+// loss curves over time), OUT/preview.png (the canonical avatar and four posed
+// frames), OUT/frame_errors.csv
 // (mean |SDF| of each frame's observed points before and after, millimetres)
 // and OUT/pina_fit.log. Every input is read and checked before anything is
 // written.
@@ -27,6 +28,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -42,6 +44,7 @@
 #include "pina_ceres/geometry/mesh_preview.h"
 #include "pina_ceres/geometry/triangle_mesh.h"
 #include "pina_ceres/init/sequence_init.h"
+#include "pina_ceres/io/loss_plot.h"
 #include "pina_ceres/synth/synthetic_sequence.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
@@ -49,7 +52,9 @@
 #include "pina_ceres/util/tool_main.h"
 #include "tools/mise_flags.h"
 
-DEFINE_string(output_dir, "", "Folder for the avatar, poses, meshes, CSVs.");
+DEFINE_string(output_dir,
+              "",
+              "Folder for the avatar, poses, meshes, CSVs and losses.png.");
 DEFINE_string(avatar,
               "",
               "A pretrained .avatar (pina_pretrain) to start from; empty: "
@@ -319,16 +324,17 @@ int Run() {
   WriteMeshPreview(JoinPath(options.output_dir, "preview.png"),
                    preview,
                    MeshPreviewOptions());
-  WriteFileAtomically(
-      JoinPath(options.output_dir, "losses.csv"), [&](const std::string& temp) {
-        std::ofstream csv(temp);
-        csv << "stage,round,iteration,seconds,loss\n";
-        for (const JointFitIteration& row : result.iterations) {
-          csv << row.stage << ',' << row.round << ',' << row.iteration << ','
-              << row.seconds << ',' << row.cost << '\n';
-        }
-        PINA_INPUT_CHECK(csv.good(), temp, ": cannot write");
-      });
+  std::ostringstream losses;
+  losses << "stage,round,iteration,seconds,loss\n";
+  for (const JointFitIteration& row : result.iterations) {
+    losses << row.stage << ',' << row.round << ',' << row.iteration << ','
+           << row.seconds << ',' << row.cost << '\n';
+  }
+  WriteStringAtomically(JoinPath(options.output_dir, "losses.csv"),
+                        losses.str());
+  WriteLossPlot(JoinPath(options.output_dir, "losses.png"),
+                ParseLossesCsv(losses.str(), "losses.csv"),
+                LossPlotOptions());
   WriteFileAtomically(
       JoinPath(options.output_dir, "frame_errors.csv"),
       [&](const std::string& temp) {

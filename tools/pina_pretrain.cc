@@ -5,8 +5,8 @@
 //
 // writes OUT/pretrained.avatar, OUT/canonical.ply (the avatar's zero level
 // set), OUT/canonical_body.ply (the proxy body), OUT/losses.csv (stage
-// pretrain_skinning / pretrain_shape, iteration, seconds, loss, gradient norm)
-// and OUT/pina_pretrain.log.
+// pretrain_skinning / pretrain_shape, iteration, seconds, loss, gradient norm),
+// OUT/losses.png (its loss curves over time) and OUT/pina_pretrain.log.
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 #include <malloc.h>
@@ -19,6 +19,7 @@
 #include "pina_ceres/fit/avatar.h"
 #include "pina_ceres/fit/pretrain.h"
 #include "pina_ceres/geometry/mesh_io.h"
+#include "pina_ceres/io/loss_plot.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
 #include "pina_ceres/util/tool_main.h"
@@ -32,9 +33,10 @@ static std::string JoinWidths(const std::vector<int>& widths) {
   return text;
 }
 
-DEFINE_string(output_dir,
-              "",
-              "Folder for pretrained.avatar, meshes, losses.csv and the log.");
+DEFINE_string(
+    output_dir,
+    "",
+    "Folder for pretrained.avatar, meshes, losses.csv/.png and the log.");
 DEFINE_string(betas,
               "",
               "Comma-separated shape coefficients (empty = mean shape).");
@@ -256,6 +258,9 @@ int Run() {
         << row.seconds << ',' << row.cost << ',' << row.gradient_norm << '\n';
   }
   WriteStringAtomically(JoinPath(output_dir, "losses.csv"), csv.str());
+  WriteLossPlot(JoinPath(output_dir, "losses.png"),
+                ParseLossesCsv(csv.str(), "losses.csv"),
+                LossPlotOptions());
   LOG(INFO) << "wrote " << JoinPath(output_dir, "pretrained.avatar")
             << " and canonical.ply";
   return 0;
@@ -278,7 +283,8 @@ int main(int argc, char** argv) {
       "Stage 1 of PINA: pretrains an avatar's shape and skinning networks in "
       "canonical space on the proxy body (the default body, or --body_model); "
       "writes pretrained.avatar, canonical.ply (its zero level set), "
-      "canonical_body.ply, losses.csv and pina_pretrain.log.\n"
+      "canonical_body.ply, losses.csv, losses.png (its loss curves) and "
+      "pina_pretrain.log.\n"
       "\n"
       "Example:\n"
       "  pina_pretrain --output_dir=out/pretrain --time_limit=60",
