@@ -94,7 +94,10 @@ struct BodyFitOptions {
   // clothing_margin (metres, along the body normal; <= 0: no limit) they are
   // left out (loose clothing, hair, flying pixels); closer ones get
   // outside_weight (PointDistanceCost's) and a Cauchy scale of
-  // outside_robust_scale (decided when the correspondence is made), so points
+  // outside_robust_scale (decided when the correspondence is made). Points on
+  // a limb (FrameObservation::on_thin_part) are the exception: kept at full
+  // weight and robust_scale however far outside, since a limb the body has
+  // missed is not clothing. So points
   // within a few millimetres (noise) still pull and the pull of points further
   // out (clothing) fades. The first iteration treats all points alike so that
   // limbs that moved since the previous frame are attracted. Off: every
