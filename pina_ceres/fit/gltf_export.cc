@@ -360,9 +360,20 @@ std::string RiggedGltfBinary(const Avatar& avatar,
                                                  /*target=*/0);
   model.skins.push_back(skin);
 
+  // glTF's default material is fully metallic, which PBR viewers without an
+  // environment map render black (three.js does): a matte grey instead.
+  tinygltf::Material material;
+  material.name = "avatar";
+  material.pbrMetallicRoughness.baseColorFactor = {0.8, 0.8, 0.8, 1.0};
+  material.pbrMetallicRoughness.metallicFactor = 0.0;
+  material.pbrMetallicRoughness.roughnessFactor = 0.8;
+  material.doubleSided = false;
+  model.materials.push_back(material);
+
   tinygltf::Mesh mesh;
   mesh.name = "avatar";
   mesh.primitives.push_back(MeshPrimitive(avatar, canonical, &builder));
+  mesh.primitives.back().material = 0;
   model.meshes.push_back(mesh);
   tinygltf::Node& mesh_node = model.nodes[kNumJoints];
   mesh_node.name = "avatar";

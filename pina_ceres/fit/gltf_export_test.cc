@@ -290,6 +290,9 @@ void ExpectStructurallyValid(const tinygltf::Model& model) {
   ASSERT_EQ(model.meshes[0].primitives.size(), 1u);
   const tinygltf::Primitive& primitive = AvatarPrimitive(model);
   EXPECT_EQ(primitive.mode, TINYGLTF_MODE_TRIANGLES);
+  if (primitive.material >= 0) {
+    EXPECT_LT(primitive.material, static_cast<int>(model.materials.size()));
+  }
   for (const char* name : {"POSITION", "NORMAL", "JOINTS_0", "WEIGHTS_0"}) {
     ASSERT_EQ(primitive.attributes.count(name), 1u) << name;
   }
@@ -480,6 +483,13 @@ TEST(GltfExport, LoadsBackWithTheSkeletonAndTheSkin) {
   EXPECT_EQ(scene.load_warning, "");
   EXPECT_EQ(scene.glb.substr(0, 4), "glTF");
   const tinygltf::Model& model = scene.model;
+  // A matte material (the default one is metallic and renders black).
+  ASSERT_EQ(model.meshes.size(), 1u);
+  ASSERT_EQ(model.meshes[0].primitives.size(), 1u);
+  const int material = model.meshes[0].primitives[0].material;
+  ASSERT_EQ(material, 0);
+  EXPECT_EQ(model.materials.at(material).pbrMetallicRoughness.metallicFactor,
+            0.0);
   ASSERT_EQ(model.skins.size(), 1u);
   const tinygltf::Skin& skin = model.skins[0];
   ASSERT_EQ(skin.joints.size(), static_cast<size_t>(kNumJoints));
