@@ -269,19 +269,16 @@ int Run() {
   LOG(INFO) << "stage 2 (joint fit of shape, skinning and "
             << fit_observations.size() << " poses): " << FLAGS_time_limit
             << " s";
+  JointFitCallbacks callbacks;
+  callbacks.progress = [](const JointFitIteration& row) {
+    if (row.stage == "networks" && row.iteration % 5 != 0) return;
+    LOG(INFO) << "stage 2: round " << row.round << ", " << row.stage
+              << " iteration " << row.iteration << ", loss " << row.cost << ", "
+              << row.seconds << " s, about "
+              << std::max(0.0, FLAGS_time_limit - row.seconds) << " s left";
+  };
   const JointFitResult result = FitAvatarToFrames(
-      body,
-      start_avatar,
-      fit_observations,
-      fit_poses,
-      fit_options,
-      [](const JointFitIteration& row) {
-        if (row.stage == "networks" && row.iteration % 5 != 0) return;
-        LOG(INFO) << "stage 2: round " << row.round << ", " << row.stage
-                  << " iteration " << row.iteration << ", loss " << row.cost
-                  << ", " << row.seconds << " s, about "
-                  << std::max(0.0, FLAGS_time_limit - row.seconds) << " s left";
-      });
+      body, start_avatar, fit_observations, fit_poses, fit_options, callbacks);
   double before = 0, after = 0;
   for (size_t k = 0; k < fitted_frames.size(); ++k) {
     before += result.initial_errors[k].mean_abs_sdf / fitted_frames.size();

@@ -134,6 +134,18 @@ class OccupancyGrid {
   std::unordered_set<int64_t> cells_;
 };
 
+// The generator of frame `frame`'s samples in round `round`: seeded by
+// (seed, round, frame) alone, so that a round draws the same samples whether
+// the fit ran through or was resumed before it (and whatever other frames or
+// rounds drew).
+std::mt19937_64 SampleGenerator(uint64_t seed, int round, int frame) {
+  std::seed_seq sequence{static_cast<uint32_t>(seed),
+                         static_cast<uint32_t>(seed >> 32),
+                         static_cast<uint32_t>(round),
+                         static_cast<uint32_t>(frame)};
+  return std::mt19937_64(sequence);
+}
+
 // One round's samples of one frame.
 struct FrameSamples {
   Eigen::Matrix3Xd surface_points;
@@ -279,39 +291,47 @@ FrameTerms MakeFrameTerms(const AvatarContext& context,
   return terms;
 }
 
-// Appends a row per solver iteration.
+// Appends a row per solver iteration, tells the caller, and ends the solve
+// after the iteration in which a stop was requested.
 class RecordingCallback : public ceres::IterationCallback {
  public:
-  RecordingCallback(
-      int round,
-      const std::string& stage,
-      Clock::time_point start,
-      std::vector<JointFitIteration>* rows,
-      const std::function<void(const JointFitIteration&)>* progress)
+  // `seconds` gives the fit's time so far.
+  RecordingCallback(int round,
+                    const std::string& stage,
+                    std::function<double()> seconds,
+                    std::vector<JointFitIteration>* rows,
+                    const JointFitCallbacks* callbacks)
       : round_(round),
         stage_(stage),
-        start_(start),
+        seconds_(std::move(seconds)),
         rows_(rows),
-        progress_(progress) {}
+        callbacks_(callbacks) {}
   ceres::CallbackReturnType operator()(
       const ceres::IterationSummary& summary) override {
     JointFitIteration row;
     row.round = round_;
     row.stage = stage_;
     row.iteration = summary.iteration;
-    row.seconds = SecondsSince(start_);
+    row.seconds = seconds_();
     row.cost = summary.cost;
     rows_->push_back(row);
-    if (*progress_) (*progress_)(row);
+    if (callbacks_->progress) callbacks_->progress(row);
+    if (callbacks_->should_stop && callbacks_->should_stop()) {
+      stopped_ = true;
+      // The solver keeps the parameters of this iteration.
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    }
     return ceres::SOLVER_CONTINUE;
   }
+  bool stopped() const { return stopped_; }
 
  private:
   int round_;
   std::string stage_;
-  Clock::time_point start_;
+  std::function<double()> seconds_;
   std::vector<JointFitIteration>* rows_;
-  const std::function<void(const JointFitIteration&)>* progress_;
+  const JointFitCallbacks* callbacks_;
+  bool stopped_ = false;
 };
 
 // The objective over the first `num_free` entries of a TermObjective's flat
@@ -434,14 +454,12 @@ std::vector<FrameSurfaceError> EvaluateSurfaceErrors(
                        seed);
 }
 
-JointFitResult FitAvatarToFrames(
-    const BodyModel& body,
-    const Avatar& initial,
-    const std::vector<FitObservation>& frames,
-    const PoseSequence& initial_poses,
-    const JointFitOptions& options,
-    const std::function<void(const JointFitIteration&)>& progress) {
-  const Clock::time_point start = Clock::now();
+namespace {
+
+// The checks FitAvatarToFrames documents.
+void CheckFitInputs(const std::vector<FitObservation>& frames,
+                    const PoseSequence& initial_poses,
+                    const JointFitOptions& options) {
   const int num_frames = static_cast<int>(frames.size());
   PINA_INPUT_CHECK(num_frames > 0, "no frames to fit");
   PINA_INPUT_CHECK(initial_poses.num_frames() == num_frames,
@@ -458,65 +476,57 @@ JointFitResult FitAvatarToFrames(
                      ": points and normals differ in number");
   }
   CHECK_GT(options.surface_points, 0);
+}
 
-  JointFitResult result;
-  result.avatar = initial;
-  result.poses = initial_poses;
-  result.poses.betas = initial.betas;
-  const AvatarContext context(body, initial);
-  const int num_shape = context.shape.num_parameters();
-  const int num_skinning = context.skinning.num_parameters();
-  std::vector<double> shape_weights = initial.shape_parameters;
-  std::vector<double> skinning_weights = initial.skinning_parameters;
-  // The same held-out points before and after.
-  const uint64_t evaluation_seed = options.seed + 7919;
-  result.initial_errors = SurfaceErrors(context,
-                                        shape_weights,
-                                        skinning_weights,
-                                        frames,
-                                        result.poses,
-                                        options.num_evaluation_points,
-                                        evaluation_seed);
-  std::vector<PoseVector>& poses = result.poses.poses;
-  std::vector<Eigen::Vector3d>& translations = result.poses.translations;
+// The same held-out points before and after.
+uint64_t EvaluationSeed(const JointFitOptions& options) {
+  return options.seed + 7919;
+}
 
-  std::vector<OccupancyGrid> occupancy;
-  occupancy.reserve(num_frames);
-  for (const FitObservation& frame : frames) {
-    occupancy.emplace_back(frame.points,
-                           options.off_surface_min_observation_distance);
-  }
-  std::mt19937_64 random(options.seed);
+JointFitState StartState(const AvatarContext& context,
+                         const Avatar& initial,
+                         const std::vector<FitObservation>& frames,
+                         const PoseSequence& initial_poses,
+                         const JointFitOptions& options,
+                         Clock::time_point start) {
+  JointFitState state;
+  state.avatar = initial;
+  state.poses = initial_poses;
+  state.poses.betas = initial.betas;
+  state.initial_errors = SurfaceErrors(context,
+                                       initial.shape_parameters,
+                                       initial.skinning_parameters,
+                                       frames,
+                                       state.poses,
+                                       options.num_evaluation_points,
+                                       EvaluationSeed(options));
+  state.seconds = SecondsSince(start);
+  return state;
+}
 
-  for (int round = 0; round < options.max_rounds; ++round) {
-    if (SecondsSince(start) >= options.time_limit_seconds) break;
-    std::vector<FrameTerms> terms;
-    terms.reserve(num_frames);
-    for (int f = 0; f < num_frames; ++f) {
-      terms.push_back(MakeFrameTerms(context,
-                                     DrawSamples(context,
-                                                 frames[f],
-                                                 occupancy[f],
-                                                 poses[f],
-                                                 translations[f],
-                                                 options,
-                                                 &random),
-                                     poses[f],
-                                     options));
-    }
-
-    if (options.optimize_poses) {
-      ResidualTermCache cache;
-      ceres::Problem::Options problem_options;
-      problem_options.evaluation_callback = &cache;
-      problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-      ceres::Problem problem(problem_options);
-      auto add_term = [&](const ResidualTerm* term,
-                          const ceres::LossFunction* loss,
-                          int f) {
+// Step 1 of a round: Levenberg-Marquardt over every frame's pose and
+// translation, the networks held constant.
+void PoseStep(const std::vector<FrameTerms>& terms,
+              const PoseSequence& initial_poses,
+              const JointFitOptions& options,
+              double time_left,
+              RecordingCallback* callback,
+              JointFitState* state) {
+  const int num_frames = static_cast<int>(terms.size());
+  std::vector<PoseVector>& poses = state->poses.poses;
+  std::vector<Eigen::Vector3d>& translations = state->poses.translations;
+  double* shape_weights = state->avatar.shape_parameters.data();
+  double* skinning_weights = state->avatar.skinning_parameters.data();
+  ResidualTermCache cache;
+  ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &cache;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  auto add_term =
+      [&](const ResidualTerm* term, const ceres::LossFunction* loss, int f) {
         if (term == nullptr) return;
-        const std::vector<double*> blocks = {shape_weights.data(),
-                                             skinning_weights.data(),
+        const std::vector<double*> blocks = {shape_weights,
+                                             skinning_weights,
                                              poses[f].data(),
                                              translations[f].data()};
         const int index = cache.AddTerm(term, blocks);
@@ -527,140 +537,269 @@ JointFitResult FitAvatarToFrames(
               blocks);
         }
       };
-      PoseResidualWeights prior_weights;
-      prior_weights.rotation = options.initial_pose_rotation_weight;
-      prior_weights.translation = options.initial_pose_translation_weight;
-      PoseResidualWeights temporal_weights;
-      temporal_weights.rotation = options.temporal_rotation_weight;
-      temporal_weights.translation = options.temporal_translation_weight;
-      for (int f = 0; f < num_frames; ++f) {
-        add_term(terms[f].surface.get(), terms[f].surface_loss.get(), f);
-        add_term(terms[f].off_surface.get(), terms[f].off_loss.get(), f);
-        if (options.pose_step_normals) {
-          add_term(terms[f].normal.get(), terms[f].normal_loss.get(), f);
-        }
-        problem.AddResidualBlock(
-            new InitialPoseCost(initial_poses.poses[f],
-                                initial_poses.translations[f],
-                                prior_weights),
-            nullptr,
-            poses[f].data(),
-            translations[f].data());
-        if (f > 0) {
-          problem.AddResidualBlock(new TemporalSmoothnessCost(temporal_weights),
-                                   nullptr,
-                                   poses[f - 1].data(),
-                                   translations[f - 1].data(),
-                                   poses[f].data(),
-                                   translations[f].data());
-        }
-      }
-      problem.SetParameterBlockConstant(shape_weights.data());
-      problem.SetParameterBlockConstant(skinning_weights.data());
-      cache.SetProblem(&problem);
-
-      ceres::Solver::Options solver_options;
-      solver_options.linear_solver_type =
-          num_frames == 1 ? ceres::DENSE_QR : ceres::SPARSE_NORMAL_CHOLESKY;
-      if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(
-              solver_options.sparse_linear_algebra_library_type)) {
-        solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-      }
-      solver_options.max_num_iterations = options.pose_iterations;
-      // At most half of the time left when the networks follow, so that a
-      // short budget is not spent on poses alone.
-      const double time_left = options.time_limit_seconds - SecondsSince(start);
-      solver_options.max_solver_time_in_seconds = std::max(
-          0.5, options.optimize_networks ? 0.5 * time_left : time_left);
-      solver_options.num_threads = 1;  // The terms parallelise themselves.
-      solver_options.logging_type = ceres::SILENT;
-      RecordingCallback callback(
-          round, "poses", start, &result.iterations, &progress);
-      solver_options.callbacks.push_back(&callback);
-      ceres::Solver::Summary summary;
-      ceres::Solve(solver_options, &problem, &summary);
-      VLOG(1) << "round " << round << " poses: " << summary.BriefReport();
+  PoseResidualWeights prior_weights;
+  prior_weights.rotation = options.initial_pose_rotation_weight;
+  prior_weights.translation = options.initial_pose_translation_weight;
+  PoseResidualWeights temporal_weights;
+  temporal_weights.rotation = options.temporal_rotation_weight;
+  temporal_weights.translation = options.temporal_translation_weight;
+  for (int f = 0; f < num_frames; ++f) {
+    add_term(terms[f].surface.get(), terms[f].surface_loss.get(), f);
+    add_term(terms[f].off_surface.get(), terms[f].off_loss.get(), f);
+    if (options.pose_step_normals) {
+      add_term(terms[f].normal.get(), terms[f].normal_loss.get(), f);
     }
-
-    if (options.optimize_networks &&
-        SecondsSince(start) < options.time_limit_seconds) {
-      std::vector<int> block_sizes = {num_shape, num_skinning};
-      for (int f = 0; f < num_frames; ++f) {
-        block_sizes.push_back(kNumPoseParameters);
-        block_sizes.push_back(3);
-      }
-      TermObjective objective(block_sizes);
-      for (int f = 0; f < num_frames; ++f) {
-        const std::vector<int> blocks = {0, 1, 2 + 2 * f, 3 + 2 * f};
-        const FrameTerms& t = terms[f];
-        objective.AddTerm("sdf", t.surface.get(), blocks, t.surface_loss.get());
-        if (t.normal) {
-          objective.AddTerm(
-              "normal", t.normal.get(), blocks, t.normal_loss.get());
-        }
-        if (t.off_surface) {
-          objective.AddTerm(
-              "off_surface", t.off_surface.get(), blocks, t.off_loss.get());
-        }
-        if (t.eikonal) {
-          objective.AddTerm(
-              "eikonal", t.eikonal.get(), {0}, t.eikonal_loss.get());
-        }
-      }
-      std::vector<double> parameters(objective.NumParameters());
-      std::copy(shape_weights.begin(), shape_weights.end(), parameters.begin());
-      std::copy(skinning_weights.begin(),
-                skinning_weights.end(),
-                parameters.begin() + num_shape);
-      for (int f = 0; f < num_frames; ++f) {
-        std::copy(poses[f].data(),
-                  poses[f].data() + kNumPoseParameters,
-                  parameters.begin() + objective.block_offset(2 + 2 * f));
-        std::copy(translations[f].data(),
-                  translations[f].data() + 3,
-                  parameters.begin() + objective.block_offset(3 + 2 * f));
-      }
-      const int num_free = num_shape + num_skinning;
-      std::vector<double> free(parameters.begin(),
-                               parameters.begin() + num_free);
-      const ceres::GradientProblem problem(
-          new PrefixObjective(&objective, parameters, num_free));
-      ceres::GradientProblemSolver::Options solver_options;
-      ApplySolverOptions(options.network_solver, &solver_options);
-      solver_options.max_num_iterations = options.network_iterations;
-      solver_options.max_solver_time_in_seconds =
-          std::max(1.0, options.time_limit_seconds - SecondsSince(start));
-      solver_options.function_tolerance = 1e-12;
-      solver_options.gradient_tolerance = 1e-14;
-      solver_options.parameter_tolerance = 1e-14;
-      solver_options.logging_type = ceres::SILENT;
-      RecordingCallback callback(
-          round, "networks", start, &result.iterations, &progress);
-      solver_options.callbacks.push_back(&callback);
-      ceres::GradientProblemSolver::Summary summary;
-      ceres::Solve(solver_options, problem, free.data(), &summary);
-      VLOG(1) << "round " << round << " networks: " << summary.BriefReport();
-      if (summary.IsSolutionUsable()) {
-        std::copy(
-            free.begin(), free.begin() + num_shape, shape_weights.begin());
-        std::copy(
-            free.begin() + num_shape, free.end(), skinning_weights.begin());
-      }
+    problem.AddResidualBlock(new InitialPoseCost(initial_poses.poses[f],
+                                                 initial_poses.translations[f],
+                                                 prior_weights),
+                             nullptr,
+                             poses[f].data(),
+                             translations[f].data());
+    if (f > 0) {
+      problem.AddResidualBlock(new TemporalSmoothnessCost(temporal_weights),
+                               nullptr,
+                               poses[f - 1].data(),
+                               translations[f - 1].data(),
+                               poses[f].data(),
+                               translations[f].data());
     }
-    result.rounds = round + 1;
+  }
+  problem.SetParameterBlockConstant(shape_weights);
+  problem.SetParameterBlockConstant(skinning_weights);
+  cache.SetProblem(&problem);
+
+  ceres::Solver::Options solver_options;
+  solver_options.linear_solver_type =
+      num_frames == 1 ? ceres::DENSE_QR : ceres::SPARSE_NORMAL_CHOLESKY;
+  if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(
+          solver_options.sparse_linear_algebra_library_type)) {
+    solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  }
+  solver_options.max_num_iterations = options.pose_iterations;
+  // At most half of the time left when the networks follow, so that a
+  // short budget is not spent on poses alone.
+  solver_options.max_solver_time_in_seconds =
+      std::max(0.5, options.optimize_networks ? 0.5 * time_left : time_left);
+  solver_options.num_threads = 1;  // The terms parallelise themselves.
+  solver_options.logging_type = ceres::SILENT;
+  solver_options.callbacks.push_back(callback);
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options, &problem, &summary);
+  VLOG(1) << "poses: " << summary.BriefReport();
+}
+
+// Step 2 of a round: L-BFGS over the shape and skinning weights, the poses
+// held constant.
+void NetworkStep(const AvatarContext& context,
+                 const std::vector<FrameTerms>& terms,
+                 const JointFitOptions& options,
+                 double time_left,
+                 RecordingCallback* callback,
+                 JointFitState* state) {
+  const int num_frames = static_cast<int>(terms.size());
+  const int num_shape = context.shape.num_parameters();
+  const int num_skinning = context.skinning.num_parameters();
+  std::vector<double>& shape_weights = state->avatar.shape_parameters;
+  std::vector<double>& skinning_weights = state->avatar.skinning_parameters;
+  std::vector<int> block_sizes = {num_shape, num_skinning};
+  for (int f = 0; f < num_frames; ++f) {
+    block_sizes.push_back(kNumPoseParameters);
+    block_sizes.push_back(3);
+  }
+  TermObjective objective(block_sizes);
+  for (int f = 0; f < num_frames; ++f) {
+    const std::vector<int> blocks = {0, 1, 2 + 2 * f, 3 + 2 * f};
+    const FrameTerms& t = terms[f];
+    objective.AddTerm("sdf", t.surface.get(), blocks, t.surface_loss.get());
+    if (t.normal) {
+      objective.AddTerm("normal", t.normal.get(), blocks, t.normal_loss.get());
+    }
+    if (t.off_surface) {
+      objective.AddTerm(
+          "off_surface", t.off_surface.get(), blocks, t.off_loss.get());
+    }
+    if (t.eikonal) {
+      objective.AddTerm("eikonal", t.eikonal.get(), {0}, t.eikonal_loss.get());
+    }
+  }
+  std::vector<double> parameters(objective.NumParameters());
+  std::copy(shape_weights.begin(), shape_weights.end(), parameters.begin());
+  std::copy(skinning_weights.begin(),
+            skinning_weights.end(),
+            parameters.begin() + num_shape);
+  for (int f = 0; f < num_frames; ++f) {
+    const PoseVector& pose = state->poses.poses[f];
+    const Eigen::Vector3d& translation = state->poses.translations[f];
+    std::copy(pose.data(),
+              pose.data() + kNumPoseParameters,
+              parameters.begin() + objective.block_offset(2 + 2 * f));
+    std::copy(translation.data(),
+              translation.data() + 3,
+              parameters.begin() + objective.block_offset(3 + 2 * f));
+  }
+  const int num_free = num_shape + num_skinning;
+  std::vector<double> free(parameters.begin(), parameters.begin() + num_free);
+  const ceres::GradientProblem problem(
+      new PrefixObjective(&objective, parameters, num_free));
+  ceres::GradientProblemSolver::Options solver_options;
+  ApplySolverOptions(options.network_solver, &solver_options);
+  solver_options.max_num_iterations = options.network_iterations;
+  solver_options.max_solver_time_in_seconds = std::max(1.0, time_left);
+  solver_options.function_tolerance = 1e-12;
+  solver_options.gradient_tolerance = 1e-14;
+  solver_options.parameter_tolerance = 1e-14;
+  solver_options.logging_type = ceres::SILENT;
+  solver_options.callbacks.push_back(callback);
+  ceres::GradientProblemSolver::Summary summary;
+  ceres::Solve(solver_options, problem, free.data(), &summary);
+  VLOG(1) << "networks: " << summary.BriefReport();
+  if (summary.IsSolutionUsable()) {
+    std::copy(free.begin(), free.begin() + num_shape, shape_weights.begin());
+    std::copy(free.begin() + num_shape, free.end(), skinning_weights.begin());
+  }
+}
+
+// ContinueJointFit on a context of the state's avatar; `start` is when the
+// call began (its time is added to state.seconds).
+JointFitResult RunRounds(const AvatarContext& context,
+                         const std::vector<FitObservation>& frames,
+                         const PoseSequence& initial_poses,
+                         const JointFitOptions& options,
+                         JointFitState state,
+                         const JointFitCallbacks& callbacks,
+                         Clock::time_point start) {
+  const int num_frames = static_cast<int>(frames.size());
+  const double seconds_before = state.seconds;
+  const auto seconds = [&] { return seconds_before + SecondsSince(start); };
+  const auto stop_requested = [&] {
+    return callbacks.should_stop && callbacks.should_stop();
+  };
+  std::vector<OccupancyGrid> occupancy;
+  occupancy.reserve(num_frames);
+  for (const FitObservation& frame : frames) {
+    occupancy.emplace_back(frame.points,
+                           options.off_surface_min_observation_distance);
   }
 
-  result.avatar.shape_parameters = shape_weights;
-  result.avatar.skinning_parameters = skinning_weights;
+  bool interrupted = false;
+  while (state.rounds < options.max_rounds &&
+         seconds() < options.time_limit_seconds) {
+    if (stop_requested()) {
+      interrupted = true;
+      break;
+    }
+    const int round = state.rounds;
+    std::vector<FrameTerms> terms;
+    terms.reserve(num_frames);
+    for (int f = 0; f < num_frames; ++f) {
+      std::mt19937_64 random = SampleGenerator(options.seed, round, f);
+      terms.push_back(MakeFrameTerms(context,
+                                     DrawSamples(context,
+                                                 frames[f],
+                                                 occupancy[f],
+                                                 state.poses.poses[f],
+                                                 state.poses.translations[f],
+                                                 options,
+                                                 &random),
+                                     state.poses.poses[f],
+                                     options));
+    }
+    // A step with its own callback; whether a stop request ended it.
+    const auto run_step = [&](const char* stage, const auto& step) {
+      RecordingCallback callback(
+          round, stage, seconds, &state.iterations, &callbacks);
+      step(options.time_limit_seconds - seconds(), &callback);
+      return callback.stopped();
+    };
+    if (options.optimize_poses) {
+      interrupted = run_step("poses", [&](double time_left, auto* callback) {
+        PoseStep(terms, initial_poses, options, time_left, callback, &state);
+      });
+    }
+    if (!interrupted && options.optimize_networks &&
+        seconds() < options.time_limit_seconds) {
+      interrupted =
+          stop_requested() ||
+          run_step("networks", [&](double time_left, auto* callback) {
+            NetworkStep(context, terms, options, time_left, callback, &state);
+          });
+    }
+    if (interrupted) break;
+    state.rounds = round + 1;
+    state.seconds = seconds();
+    if (callbacks.round_done) callbacks.round_done(state);
+  }
+
+  JointFitResult result;
+  static_cast<JointFitState&>(result) = std::move(state);
+  result.interrupted = interrupted;
   result.final_errors = SurfaceErrors(context,
-                                      shape_weights,
-                                      skinning_weights,
+                                      result.avatar.shape_parameters,
+                                      result.avatar.skinning_parameters,
                                       frames,
                                       result.poses,
                                       options.num_evaluation_points,
-                                      evaluation_seed);
-  result.seconds = SecondsSince(start);
+                                      EvaluationSeed(options));
+  result.seconds = seconds();
   return result;
+}
+
+}  // namespace
+
+JointFitResult FitAvatarToFrames(const BodyModel& body,
+                                 const Avatar& initial,
+                                 const std::vector<FitObservation>& frames,
+                                 const PoseSequence& initial_poses,
+                                 const JointFitOptions& options,
+                                 const JointFitCallbacks& callbacks) {
+  const Clock::time_point start = Clock::now();
+  CheckFitInputs(frames, initial_poses, options);
+  // One context for both parts (its skinning grid is sampled once).
+  const AvatarContext context(body, initial);
+  JointFitState state =
+      StartState(context, initial, frames, initial_poses, options, start);
+  return RunRounds(context,
+                   frames,
+                   initial_poses,
+                   options,
+                   std::move(state),
+                   callbacks,
+                   Clock::now());
+}
+
+JointFitState StartJointFit(const BodyModel& body,
+                            const Avatar& initial,
+                            const std::vector<FitObservation>& frames,
+                            const PoseSequence& initial_poses,
+                            const JointFitOptions& options) {
+  const Clock::time_point start = Clock::now();
+  CheckFitInputs(frames, initial_poses, options);
+  const AvatarContext context(body, initial);
+  return StartState(context, initial, frames, initial_poses, options, start);
+}
+
+JointFitResult ContinueJointFit(const BodyModel& body,
+                                const std::vector<FitObservation>& frames,
+                                const PoseSequence& initial_poses,
+                                const JointFitOptions& options,
+                                JointFitState state,
+                                const JointFitCallbacks& callbacks) {
+  const Clock::time_point start = Clock::now();
+  CheckFitInputs(frames, initial_poses, options);
+  PINA_INPUT_CHECK(state.poses.num_frames() == static_cast<int>(frames.size()),
+                   "the fit's state has ",
+                   state.poses.num_frames(),
+                   " frames, but there are ",
+                   frames.size(),
+                   " observed frames");
+  const AvatarContext context(body, state.avatar);
+  return RunRounds(context,
+                   frames,
+                   initial_poses,
+                   options,
+                   std::move(state),
+                   callbacks,
+                   start);
 }
 
 }  // namespace pina

@@ -18,7 +18,8 @@
 //
 // Optimisation: rounds of block-coordinate descent on that one objective.
 // Every round draws fresh samples (observed subsets, off-surface points around
-// the current poses), then
+// the current poses; frame f's samples in round r from a generator seeded by
+// (seed, r, f) alone), then
 //   1. poses: one ceres::Problem over all frames' pose and translation blocks
 //      with the networks held constant (Levenberg-Marquardt; the deformed
 //      terms enter as residual blocks through ResidualTermCache, their pose
@@ -30,6 +31,13 @@
 // quasi-Newton scaling handles badly, while the pose blocks are small enough
 // for a second-order solver. Each step lowers the same objective, so the
 // rounds minimise it jointly.
+//
+// Resuming: both solvers start afresh every round (a new Levenberg-Marquardt
+// trust region, an empty L-BFGS history), so what a round depends on is the
+// round index and JointFitState below. A fit continued from a state saved
+// after a round (ContinueJointFit, fit/joint_fit_checkpoint.h) runs the same
+// rounds as one that never stopped: bit for bit with the same seed and thread
+// count, as long as no time limit cuts a step short.
 //
 // Frames: observations and poses are in the world frame of the initial poses
 // (the body model's frame, y up).
@@ -102,9 +110,11 @@ struct JointFitOptions {
   double initial_pose_translation_weight = 1.0;
   double temporal_rotation_weight = 0.02;
   double temporal_translation_weight = 0.1;
-  // Schedule.
-  int max_rounds = 1000;
-  double time_limit_seconds = 300.0;  // Whole call, sampling included.
+  // Schedule. A checkpoint records every option but these two
+  // (fit/joint_fit_checkpoint.cc: an option added here that changes the
+  // rounds belongs in its list too), so a resumed fit may run longer.
+  int max_rounds = 1000;              // Rounds in all, resumed ones included.
+  double time_limit_seconds = 300.0;  // Stage 2 in all, sampling included.
   int pose_iterations = 4;            // Levenberg-Marquardt per round.
   int network_iterations = 25;        // L-BFGS per round.
   // The networks' line-search minimiser (fit/pretrain.h): L-BFGS with the
@@ -132,7 +142,7 @@ struct JointFitIteration {
   int round = 0;
   std::string stage;  // "poses" or "networks".
   int iteration = 0;
-  double seconds = 0.0;  // Since the call started.
+  double seconds = 0.0;  // Since the fit started (JointFitState::seconds).
   double cost = 0.0;
 };
 
@@ -143,28 +153,77 @@ struct FrameSurfaceError {
   double without_root_fraction = 0.0;
 };
 
-struct JointFitResult {
-  Avatar avatar;
-  PoseSequence poses;  // betas: the avatar's.
-  std::vector<FrameSurfaceError> initial_errors;
+// Where a fit stands between rounds: everything the next round depends on
+// besides the inputs (body, frames, initial poses) and the options, plus the
+// history a result reports. Saved and read by fit/joint_fit_checkpoint.h.
+struct JointFitState {
+  Avatar avatar;       // The current weights (the start avatar's layout).
+  PoseSequence poses;  // The current poses, one per frame; the avatar's betas.
+  int rounds = 0;      // Rounds completed: the index of the next round.
+  double seconds = 0.0;  // Time the fit has spent (counts to its limit).
+  std::vector<FrameSurfaceError> initial_errors;  // Before round 0.
+  std::vector<JointFitIteration> iterations;      // Every solver iteration.
+};
+
+// The state the fit ended in, and how well it explains the frames.
+struct JointFitResult : JointFitState {
   std::vector<FrameSurfaceError> final_errors;
-  std::vector<JointFitIteration> iterations;
-  int rounds = 0;
-  double seconds = 0.0;
+  // A stop request (JointFitCallbacks::should_stop) ended the fit before its
+  // round and time limits.
+  bool interrupted = false;
+};
+
+// What the caller hears of a running fit; each may be empty. All are called
+// from the calling thread.
+struct JointFitCallbacks {
+  // After every solver iteration.
+  std::function<void(const JointFitIteration&)> progress;
+  // After every completed round, with the state the next round starts from
+  // (e.g. to write a checkpoint).
+  std::function<void(const JointFitState&)> round_done;
+  // Polled before every step and after every solver iteration. Once it
+  // returns true, the running step ends after that iteration (its parameters
+  // are kept), no other step starts and the fit returns, interrupted. The
+  // round it stopped in does not count in `rounds`: continuing from the
+  // returned state runs that round again, with fresh samples at the
+  // parameters reached (so unlike a state from round_done, it is not the
+  // state an uninterrupted fit would have passed through).
+  std::function<bool()> should_stop;
 };
 
 // Optimises `initial` (pretrained; its betas and canonical pose define the
 // skeleton and the proxy body) and the poses, one per observation, starting
-// from `initial_poses`. `progress`, when set, is called after every solver
-// iteration (from the calling thread). InputError when the counts differ or a
-// frame has no points.
-JointFitResult FitAvatarToFrames(
-    const BodyModel& body,
-    const Avatar& initial,
-    const std::vector<FitObservation>& frames,
-    const PoseSequence& initial_poses,
-    const JointFitOptions& options,
-    const std::function<void(const JointFitIteration&)>& progress = {});
+// from `initial_poses`: StartJointFit, then ContinueJointFit. InputError when
+// the counts differ or a frame has no points.
+JointFitResult FitAvatarToFrames(const BodyModel& body,
+                                 const Avatar& initial,
+                                 const std::vector<FitObservation>& frames,
+                                 const PoseSequence& initial_poses,
+                                 const JointFitOptions& options,
+                                 const JointFitCallbacks& callbacks = {});
+
+// The state before round 0 (`initial`, `initial_poses` with the avatar's
+// betas, their surface errors), its time counted in `seconds`. InputError as
+// FitAvatarToFrames.
+JointFitState StartJointFit(const BodyModel& body,
+                            const Avatar& initial,
+                            const std::vector<FitObservation>& frames,
+                            const PoseSequence& initial_poses,
+                            const JointFitOptions& options);
+
+// Runs rounds from `state` (StartJointFit's, one passed to round_done, or one
+// read back from a checkpoint) until options.max_rounds rounds are done in
+// all, the fit has spent options.time_limit_seconds in all (state.seconds
+// included) or a stop is requested. `frames`, `initial_poses` and `options`
+// must be those the state was fitted with (CheckJointFitCheckpoint tells);
+// InputError as FitAvatarToFrames and when the state has another number of
+// frames.
+JointFitResult ContinueJointFit(const BodyModel& body,
+                                const std::vector<FitObservation>& frames,
+                                const PoseSequence& initial_poses,
+                                const JointFitOptions& options,
+                                JointFitState state,
+                                const JointFitCallbacks& callbacks = {});
 
 // Surface errors of `avatar` posed by `poses` on up to `max_points` observed
 // points per frame (a deterministic subset for `seed`).

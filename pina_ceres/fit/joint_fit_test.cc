@@ -1,79 +1,29 @@
 // Stage 2 (fit/joint_fit.h) on frames sampled from a known posed body: the
 // pose step brings perturbed poses back towards the truth with the networks
 // untouched, the network step makes a body-pretrained avatar grow into a
-// thicker subject with the poses untouched, and bad input is reported.
+// thicker subject with the poses untouched, a fit continued from the state
+// after a round is the fit that ran through (bit for bit), a stop request
+// ends the fit after the running step, and bad input is reported.
 #include "pina_ceres/fit/joint_fit.h"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
-#include "pina_ceres/body/default_body.h"
-#include "pina_ceres/fit/pretrain.h"
-#include "pina_ceres/geometry/surface_sampling.h"
+#include "pina_ceres/fit/fit_test_util.h"
 #include "pina_ceres/util/error.h"
 
 namespace pina {
 namespace {
 
-constexpr int kNumFrames = 3;
-
-const BodyModel& Body() {
-  static const BodyModel* body = new BodyModel(MakeDefaultBody());
-  return *body;
-}
-
-// A small avatar pretrained on the default body (a few seconds).
-const Avatar& PretrainedAvatar() {
-  static const Avatar* avatar = [] {
-    Avatar initial;
-    initial.shape_options.hidden_widths = {32, 32, 32};
-    initial.shape_options.skip_layers = {};
-    initial.shape_options.num_frequencies = 4;
-    initial.skinning_options.hidden_widths = {32, 32};
-    PretrainOptions options;
-    options.num_near_surface_points = 1500;
-    options.num_uniform_points = 500;
-    options.num_skinning_points = 1000;
-    options.num_evaluation_points = 500;
-    options.max_iterations = 400;
-    options.time_limit_seconds = 8.0;
-    return new Avatar(PretrainAvatar(Body(), initial, options).avatar);
-  }();
-  return *avatar;
-}
-
-PoseSequence TruePoses() {
-  PoseSequence poses = MakeProceduralMotion("walk", 12);
-  PoseSequence selected;
-  for (int f = 0; f < kNumFrames; ++f) {
-    selected.poses.push_back(poses.poses[4 * f]);
-    selected.translations.push_back(poses.translations[4 * f] +
-                                    Eigen::Vector3d(0, 0, 0));
-  }
-  return selected;
-}
-
-// Points and normals all over the posed body, pushed `offset` metres out
-// along the vertex normals (a thicker subject for offset > 0).
-std::vector<FitObservation> Observations(const PoseSequence& poses,
-                                         double offset) {
-  const BodyPoser poser(Body(), Eigen::VectorXd());
-  std::vector<FitObservation> frames;
-  for (int f = 0; f < poses.num_frames(); ++f) {
-    TriangleMesh mesh = poser.PosedMesh(poses.poses[f], poses.translations[f]);
-    mesh.ComputeVertexNormals();
-    for (size_t v = 0; v < mesh.vertices.size(); ++v) {
-      mesh.vertices[v] += offset * mesh.vertex_normals[v];
-    }
-    const SurfaceSamples samples = SampleSurface(mesh, 3000, 10 + f);
-    frames.push_back(ObservationInWorld("frame " + std::to_string(f),
-                                        samples.points,
-                                        samples.normals,
-                                        Eigen::Isometry3d::Identity()));
-  }
-  return frames;
-}
+using fit_testing::Body;
+using fit_testing::ExpectSameFit;
+using fit_testing::kNumFrames;
+using fit_testing::Observations;
+using fit_testing::PretrainedAvatar;
+using fit_testing::TinyRoundOptions;
+using fit_testing::TruePoses;
 
 // Mean distance between the posed joints of `a` and `b` (metres).
 double Mpjpe(const PoseSequence& a, const PoseSequence& b) {
@@ -127,16 +77,13 @@ TEST(JointFit, PoseStepRecoversPerturbedPosesAndKeepsTheNetworks) {
   options.max_rounds = 3;
   options.initial_pose_rotation_weight = 0.0;  // Nothing to hold back here.
   int calls = 0;
-  const JointFitResult result =
-      FitAvatarToFrames(Body(),
-                        PretrainedAvatar(),
-                        frames,
-                        initial,
-                        options,
-                        [&](const JointFitIteration& row) {
-                          EXPECT_EQ(row.stage, "poses");
-                          ++calls;
-                        });
+  JointFitCallbacks callbacks;
+  callbacks.progress = [&](const JointFitIteration& row) {
+    EXPECT_EQ(row.stage, "poses");
+    ++calls;
+  };
+  const JointFitResult result = FitAvatarToFrames(
+      Body(), PretrainedAvatar(), frames, initial, options, callbacks);
   const double before = Mpjpe(initial, truth);
   const double after = Mpjpe(result.poses, truth);
   EXPECT_GT(before, 0.02);
@@ -169,6 +116,111 @@ TEST(JointFit, NetworkStepLearnsAThickerSubjectAndKeepsThePoses) {
     EXPECT_EQ(result.poses.poses[f], truth.poses[f]);
     EXPECT_EQ(result.poses.translations[f], truth.translations[f]);
     EXPECT_LT(result.final_errors[f].without_root_fraction, 0.02);
+  }
+}
+
+// A thicker subject seen from slightly shifted initial poses: both steps
+// have work in every round.
+struct ThickerSubject {
+  std::vector<FitObservation> frames = Observations(TruePoses(), 0.01);
+  PoseSequence initial = [] {
+    PoseSequence poses = TruePoses();
+    for (Eigen::Vector3d& translation : poses.translations) {
+      translation += Eigen::Vector3d(0.01, 0.0, -0.01);
+    }
+    return poses;
+  }();
+};
+
+TEST(JointFit, ContinuingFromTheStateAfterARoundRunsTheSameRounds) {
+  const ThickerSubject subject;
+  const JointFitOptions options = TinyRoundOptions();  // 2 rounds.
+  std::vector<JointFitState> states;
+  JointFitCallbacks callbacks;
+  callbacks.round_done = [&](const JointFitState& state) {
+    states.push_back(state);
+  };
+  const JointFitResult through = FitAvatarToFrames(Body(),
+                                                   PretrainedAvatar(),
+                                                   subject.frames,
+                                                   subject.initial,
+                                                   options,
+                                                   callbacks);
+  EXPECT_EQ(through.rounds, 2);
+  EXPECT_NE(through.avatar.shape_parameters,
+            PretrainedAvatar().shape_parameters);
+  ASSERT_EQ(states.size(), 2u);
+  EXPECT_EQ(states[0].rounds, 1);
+  EXPECT_GT(states[0].seconds, 0.0);
+  // Round 1 draws the samples it drew in the fit that ran through.
+  const JointFitResult continued = ContinueJointFit(
+      Body(), subject.frames, subject.initial, options, states[0]);
+  ExpectSameFit(continued, through);
+  EXPECT_GT(continued.seconds, states[0].seconds);
+}
+
+// Stops in round 0, so that the state to compare with is the start.
+JointFitResult FitStoppedAt(const ThickerSubject& subject,
+                            const std::string& stage,
+                            int iteration) {
+  bool stop = false;
+  JointFitCallbacks callbacks;
+  callbacks.progress = [&](const JointFitIteration& row) {
+    stop = row.stage == stage && row.iteration == iteration;
+  };
+  callbacks.should_stop = [&] { return stop; };
+  callbacks.round_done = [](const JointFitState&) {
+    ADD_FAILURE() << "a round completed";
+  };
+  return FitAvatarToFrames(Body(),
+                           PretrainedAvatar(),
+                           subject.frames,
+                           subject.initial,
+                           TinyRoundOptions(),
+                           callbacks);
+}
+
+TEST(JointFit, AStopDuringThePoseStepEndsTheFitAfterThatStep) {
+  const ThickerSubject subject;
+  const JointFitResult stopped = FitStoppedAt(subject, "poses", 1);
+  EXPECT_TRUE(stopped.interrupted);
+  EXPECT_EQ(stopped.rounds, 0);  // Round 0 did not complete.
+  // The pose step ended after the iteration that asked, with the poses it
+  // had reached, and no network step ran.
+  const JointFitIteration& last = stopped.iterations.back();
+  EXPECT_EQ(last.round, 0);
+  EXPECT_EQ(last.stage, "poses");
+  EXPECT_EQ(last.iteration, 1);
+  EXPECT_EQ(stopped.avatar.shape_parameters,
+            PretrainedAvatar().shape_parameters);
+  EXPECT_EQ(stopped.avatar.skinning_parameters,
+            PretrainedAvatar().skinning_parameters);
+  EXPECT_NE(stopped.poses.translations, subject.initial.translations);
+  ASSERT_EQ(stopped.final_errors.size(), static_cast<size_t>(kNumFrames));
+  // Continuing runs round 0 again from there.
+  JointFitOptions one_round = TinyRoundOptions();
+  one_round.max_rounds = 1;
+  const JointFitResult continued = ContinueJointFit(
+      Body(), subject.frames, subject.initial, one_round, stopped);
+  EXPECT_FALSE(continued.interrupted);
+  EXPECT_EQ(continued.rounds, 1);
+  EXPECT_EQ(continued.iterations[stopped.iterations.size()].round, 0);
+}
+
+TEST(JointFit, AStopDuringTheNetworkStepEndsTheFitAfterThatStep) {
+  const ThickerSubject subject;
+  const JointFitResult stopped = FitStoppedAt(subject, "networks", 1);
+  EXPECT_TRUE(stopped.interrupted);
+  EXPECT_EQ(stopped.rounds, 0);
+  // L-BFGS kept its iteration 1 (of 3) and stopped there.
+  const JointFitIteration& last = stopped.iterations.back();
+  EXPECT_EQ(last.round, 0);
+  EXPECT_EQ(last.stage, "networks");
+  EXPECT_EQ(last.iteration, 1);
+  EXPECT_NE(stopped.avatar.shape_parameters,
+            PretrainedAvatar().shape_parameters);
+  for (const FrameSurfaceError& error : stopped.final_errors) {
+    EXPECT_TRUE(std::isfinite(error.mean_abs_sdf));
   }
 }
 
