@@ -156,17 +156,22 @@ struct Manifest {
 };
 
 Manifest ParseManifest(const std::string& path) {
+  const std::string text = ReadFileToString(path);
+  PINA_INPUT_CHECK(text.rfind(StrCat(kMagic, ' '), 0) == 0,
+                   path,
+                   ": not a stage-2 checkpoint (no '",
+                   kMagic,
+                   "' line first)");
+  const std::string end = "\nend\n";
+  PINA_INPUT_CHECK(
+      text.size() >= end.size() &&
+          text.compare(text.size() - end.size(), end.size(), end) == 0,
+      path,
+      ": truncated (no 'end' line last)");
   Manifest manifest;
   manifest.path = path;
-  std::istringstream lines(ReadFileToString(path));
-  std::string line;
-  bool ended = false;
-  while (std::getline(lines, line)) {
-    PINA_INPUT_CHECK(!ended, path, ": lines after 'end'");
-    if (line == "end") {
-      ended = true;
-      continue;
-    }
+  std::istringstream lines(text.substr(0, text.size() - end.size() + 1));
+  for (std::string line; std::getline(lines, line);) {
     const size_t space = line.find(' ');
     PINA_INPUT_CHECK(space != std::string::npos && space > 0,
                      path,
@@ -178,13 +183,6 @@ Manifest ParseManifest(const std::string& path) {
     manifest.entries.emplace_back(line.substr(0, space),
                                   line.substr(space + 1));
   }
-  PINA_INPUT_CHECK(
-      !manifest.entries.empty() && manifest.entries[0].first == kMagic,
-      path,
-      ": not a stage-2 checkpoint (no '",
-      kMagic,
-      "' line first)");
-  PINA_INPUT_CHECK(ended, path, ": truncated (no 'end' line)");
   const int64_t version = manifest.GetInteger(kMagic);
   PINA_INPUT_CHECK(version == kJointFitCheckpointVersion,
                    path,

@@ -121,9 +121,16 @@ TEST(JointFitCheckpoint, ReadsBackEveryBitAndReplacesThePreviousOne) {
         << entry.path();
   }
   EXPECT_EQ(num_files, 5);
+  // A fit stopped before its first iteration has no history yet.
+  JointFitCheckpoint empty = ArbitraryCheckpoint(3);
+  empty.state.iterations.clear();
+  empty.state.rounds = 0;
+  WriteJointFitCheckpoint(dir, empty);
+  ExpectSameState(ReadJointFitCheckpoint(dir).state, empty.state);
+  WriteJointFitCheckpoint(dir, second);
   // A writer stopped before its manifest leaves files the manifest does not
   // name; the checkpoint is still the last complete one.
-  WriteStringAtomically(JoinPath(dir, "000003.avatar"), "half written");
+  WriteStringAtomically(JoinPath(dir, "000005.avatar"), "half written");
   ExpectSameState(ReadJointFitCheckpoint(dir).state, second.state);
 }
 
