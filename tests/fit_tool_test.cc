@@ -1,17 +1,28 @@
 // pina_fit end to end on a small synthetic sequence of the default body (two
 // frames, 160 x 144): without initial poses it fits the body first and uses
 // those poses; frames an initial-poses file marks invalid are left out; bad
-// input fails with one line and no output. Short time limits: what is tested
-// is the tool's plumbing (the fit itself is tested in fit/joint_fit_test).
+// input fails with one line and no output; SIGTERM in stage 2 leaves a
+// checkpoint and the outputs and exits with 143, and --resume continues it;
+// a missing, damaged or foreign checkpoint fails with one line. Short time
+// limits: what is tested is the tool's plumbing (the fit itself is tested in
+// fit/joint_fit_test, checkpoints in fit/joint_fit_checkpoint_test).
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
+#include <sstream>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "pina_ceres/body/default_body.h"
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/fit/avatar.h"
+#include "pina_ceres/fit/joint_fit_checkpoint.h"
 #include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/io/loss_plot.h"
@@ -59,6 +70,68 @@ std::string MakeSequence(const std::string& root) {
   return seq;
 }
 
+// pina_fit started in `cwd` with `arguments` (split at spaces, no quoting)
+// and kFastFlags, then `extra`; stdout and stderr go to files in `cwd`. No
+// shell in between: the pid is pina_fit's own, for kill().
+pid_t StartFit(const std::string& cwd,
+               const std::string& arguments,
+               const std::string& extra) {
+  std::vector<std::string> words = {PINA_FIT_BINARY};
+  std::istringstream split(arguments + kFastFlags + " " + extra);
+  for (std::string word; split >> word;) words.push_back(word);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (std::string& word : words) argv.push_back(word.data());
+    argv.push_back(nullptr);
+    if (chdir(cwd.c_str()) != 0 || !std::freopen("stdout.txt", "w", stdout) ||
+        !std::freopen("stderr.txt", "w", stderr)) {
+      _exit(127);
+    }
+    setenv("OMP_WAIT_POLICY", "PASSIVE", 1);  // No re-execution.
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// Waits up to `seconds` for `pid` to exit: its exit status, or -1 when it
+// did not exit normally or in time (then it is killed).
+int WaitForExit(pid_t pid, double seconds) {
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < deadline) {
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) {
+      return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  return -1;
+}
+
+// Waits up to `seconds` for `text` to appear in the file at `path` while
+// `pid` runs; false when it exits or the time is up first.
+bool WaitForText(pid_t pid,
+                 const std::string& path,
+                 const std::string& text,
+                 double seconds) {
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (fs::exists(path) &&
+        ReadFileToString(path).find(text) != std::string::npos) {
+      return true;
+    }
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return false;
+}
+
 TEST(FitTool, WithoutInitialPosesFitsTheBodyAndWritesTheAvatar) {
   const std::string root = MakeTestDir();
   MakeSequence(root);
@@ -94,6 +167,124 @@ TEST(FitTool, WithoutInitialPosesFitsTheBodyAndWritesTheAvatar) {
   const std::string errors =
       ReadFileToString(JoinPath(out, "frame_errors.csv"));
   EXPECT_EQ(std::count(errors.begin(), errors.end(), '\n'), 3) << errors;
+
+  // The finished fit's last checkpoint trains on for one more round (a time
+  // limit that does not end it first), from the run's own body fit
+  // (out/init_poses.npz) without fitting again.
+  const JointFitCheckpoint finished =
+      ReadJointFitCheckpoint(JoinPath(out, "checkpoint"));
+  const ToolRun resumed =
+      RunTool(PINA_FIT_BINARY,
+              root,
+              "--flagfile=seq/seq.flags --init_poses= --resume=out" +
+                  std::string(kFastFlags) + " --time_limit=600 --mesh_every=0" +
+                  " --max_rounds=" + std::to_string(finished.state.rounds + 1));
+  ASSERT_EQ(resumed.exit_status, 0) << resumed.err;
+  const std::string resumed_log =
+      ReadFileToString(JoinPath(out, "pina_fit.log"));
+  EXPECT_NE(resumed_log.find("stage 2 resumed"), std::string::npos);
+  // Appended: the first run's lines are still there, its body fit ran once.
+  EXPECT_LT(resumed_log.find("fitting the body to every frame"),
+            resumed_log.find("stage 2 resumed"));
+  EXPECT_EQ(resumed_log.rfind("fitting the body to every frame"),
+            resumed_log.find("fitting the body to every frame"));
+  const JointFitCheckpoint continued =
+      ReadJointFitCheckpoint(JoinPath(out, "checkpoint"));
+  EXPECT_EQ(continued.state.rounds, finished.state.rounds + 1);
+  EXPECT_GT(continued.state.iterations.size(),
+            finished.state.iterations.size());
+}
+
+TEST(FitTool, SigtermInStage2LeavesACheckpointThatResumes) {
+  const std::string root = MakeTestDir();
+  MakeSequence(root);
+  const std::string out = JoinPath(root, "out");
+  const std::string log = JoinPath(out, "pina_fit.log");
+  // A long stage 2, so that the signal surely comes during it.
+  const pid_t pid = StartFit(
+      root, "--flagfile=seq/seq.flags --output_dir=out", "--time_limit=600");
+  ASSERT_GT(pid, 0);
+  // Generous: the machine may be busy; the line comes after stage 1 (3 s).
+  ASSERT_TRUE(WaitForText(pid, log, "stage 2: round 0, poses iteration", 300))
+      << (fs::exists(log) ? ReadFileToString(log) : "no log");
+  kill(pid, SIGTERM);
+  ASSERT_EQ(WaitForExit(pid, 300), 143)
+      << ReadFileToString(JoinPath(root, "stderr.txt"));
+  const std::string interrupted_log = ReadFileToString(log);
+  EXPECT_NE(interrupted_log.find("stage 2 interrupted by SIGTERM"),
+            std::string::npos);
+  EXPECT_NE(interrupted_log.find("--resume=out"), std::string::npos);
+  // The checkpoint of the state it stopped in, and the outputs of it.
+  const JointFitCheckpoint checkpoint =
+      ReadJointFitCheckpoint(JoinPath(out, "checkpoint"));
+  EXPECT_GT(checkpoint.state.iterations.size(), 0u);
+  EXPECT_LT(checkpoint.state.seconds, 600.0);
+  EXPECT_EQ(checkpoint.info.at("fitted_frames"), "0,1");
+  for (const char* file : {"fitted.avatar", "poses.npz", "losses.csv"}) {
+    EXPECT_TRUE(fs::exists(JoinPath(out, file))) << file;
+  }
+
+  // The same command with --resume runs the rest of --time_limit (6 s in
+  // all) and finishes.
+  const ToolRun resumed =
+      RunFit(root, "--flagfile=seq/seq.flags --output_dir=out --resume=out");
+  ASSERT_EQ(resumed.exit_status, 0) << resumed.err;
+  const std::string resumed_log = ReadFileToString(log);
+  EXPECT_NE(resumed_log.find("stage 2 resumed from"), std::string::npos);
+  EXPECT_NE(resumed_log.find("stage 2 done"), std::string::npos);
+  EXPECT_EQ(resumed_log.find("stage 1", interrupted_log.size()),
+            std::string::npos);
+  const Avatar avatar = ReadAvatar(JoinPath(out, "fitted.avatar"));
+  EXPECT_FALSE(avatar.shape_parameters.empty());
+  EXPECT_EQ(ReadPoseSequence(JoinPath(out, "poses.npz")).num_frames(), 2);
+  // losses.csv holds the iterations of both runs.
+  const std::string losses = ReadFileToString(JoinPath(out, "losses.csv"));
+  EXPECT_EQ(static_cast<size_t>(std::count(losses.begin(), losses.end(), '\n')),
+            1 + ReadJointFitCheckpoint(JoinPath(out, "checkpoint"))
+                    .state.iterations.size());
+  EXPECT_NE(losses.find("\nposes,0,0,"), std::string::npos);
+}
+
+TEST(FitTool, AMissingDamagedOrForeignCheckpointFailsWithOneLine) {
+  const std::string root = MakeTestDir();
+  MakeSequence(root);
+  ExpectOneLineError(RunFit(root, "--flagfile=seq/seq.flags --resume=none"),
+                     "none/checkpoint/checkpoint.txt");
+  // With a checkpoint after every round and the last one.
+  ASSERT_EQ(RunFit(root,
+                   "--flagfile=seq/seq.flags --output_dir=out --mesh_every=0 "
+                   "--checkpoint_every=1e-9")
+                .exit_status,
+            0);
+  const std::string log = ReadFileToString(JoinPath(root, "out/pina_fit.log"));
+  size_t num_written = 0;
+  for (size_t at = log.find("checkpoint after "); at != std::string::npos;
+       at = log.find("checkpoint after ", at + 1)) {
+    ++num_written;
+  }
+  const int rounds =
+      ReadJointFitCheckpoint(JoinPath(root, "out/checkpoint")).state.rounds;
+  EXPECT_GE(rounds, 1);
+  EXPECT_EQ(num_written, static_cast<size_t>(rounds) + 1) << log;
+  const auto resume = [&](const std::string& extra) {
+    return RunTool(PINA_FIT_BINARY,
+                   root,
+                   "--flagfile=seq/seq.flags --resume=out" +
+                       std::string(kFastFlags) + " " + extra);
+  };
+  ExpectOneLineError(resume("--output_dir=elsewhere"),
+                     "a fit resumes in its own output folder");
+  ExpectOneLineError(resume("--surface_points=299"),
+                     "made with surface_points = 300, but this fit has "
+                     "surface_points = 299");
+  ExpectOneLineError(resume("--seed=5"), "seed = 1");
+  ExpectOneLineError(
+      resume("--last_frame=0"),
+      "made for a fit of frames 0,1, but this input selects frames 0");
+  const std::string manifest = JoinPath(root, "out/checkpoint/checkpoint.txt");
+  const std::string text = ReadFileToString(manifest);
+  WriteStringAtomically(manifest, text.substr(0, text.size() / 2));
+  ExpectOneLineError(resume(""), "checkpoint.txt: truncated");
 }
 
 TEST(FitTool, FramesMarkedInvalidAreLeftOut) {

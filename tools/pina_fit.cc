@@ -20,11 +20,21 @@
 // (mean |SDF| of each frame's observed points before and after, millimetres)
 // and OUT/pina_fit.log. Every input is read and checked before anything is
 // written.
+//
+// Checkpoints (fit/joint_fit_checkpoint.h): every --checkpoint_every seconds
+// of stage 2, and when it ends, OUT/checkpoint/ gets the fit's state after a
+// round. SIGINT or SIGTERM during stage 2 ends the running solver iteration,
+// writes a checkpoint and the outputs of that state, and exits with 128 + the
+// signal (130, 143); a second signal ends the tool at once. The same command
+// with --resume=OUT continues from the checkpoint: the rounds it runs are
+// those the uninterrupted fit would have run from a periodic checkpoint
+// (a checkpoint written on a signal restarts the round the signal stopped).
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 #include <malloc.h>
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -40,6 +50,7 @@
 #include "pina_ceres/fit/avatar.h"
 #include "pina_ceres/fit/avatar_mesh.h"
 #include "pina_ceres/fit/joint_fit.h"
+#include "pina_ceres/fit/joint_fit_checkpoint.h"
 #include "pina_ceres/fit/pretrain.h"
 #include "pina_ceres/geometry/mesh_preview.h"
 #include "pina_ceres/geometry/triangle_mesh.h"
@@ -49,6 +60,7 @@
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
 #include "pina_ceres/util/parallel.h"
+#include "pina_ceres/util/stop_signal.h"
 #include "pina_ceres/util/tool_main.h"
 #include "tools/mise_flags.h"
 
@@ -63,6 +75,10 @@ DEFINE_double(pretrain_time,
               60.0,
               "Seconds of stage-1 pretraining (without --avatar).");
 DEFINE_double(time_limit, 600.0, "Seconds of stage 2 (the joint fit).");
+DEFINE_int32(max_rounds,
+             pina::JointFitOptions().max_rounds,
+             "Stage 2 ends after this many rounds in all, if --time_limit has "
+             "not ended it before.");
 DEFINE_int32(surface_points,
              pina::JointFitOptions().surface_points,
              "Observed points per frame and round (on-surface SDF term).");
@@ -97,198 +113,125 @@ DEFINE_int32(mesh_every,
              1,
              "Write the posed mesh of every n-th fitted frame (0: none).");
 DEFINE_uint64(seed, 1, "Random seed.");
+DEFINE_double(checkpoint_every,
+              180.0,
+              "Seconds of stage 2 between checkpoints (OUT/checkpoint/: the "
+              "avatar, the poses and the round, written atomically after a "
+              "round); 0: only the last one, written when stage 2 ends or is "
+              "interrupted.");
+DEFINE_string(resume,
+              "",
+              "An output folder of this command: continue its stage 2 from "
+              "OUT/checkpoint/ (stage 1 is not run again). Give the same "
+              "inputs and flags; --time_limit counts the time already spent, "
+              "so a larger one trains a finished fit on.");
 
 namespace pina {
 namespace {
 
-int Run() {
-  const SequenceOptions options = SequenceOptionsFromFlags();
-  PINA_INPUT_CHECK(!options.output_dir.empty(),
-                   "no output folder given (--output_dir)");
-  PINA_INPUT_CHECK(FLAGS_time_limit > 0 && FLAGS_pretrain_time > 0,
-                   "--time_limit and --pretrain_time must be positive");
-  PINA_INPUT_CHECK(FLAGS_surface_points > 0 && FLAGS_normal_points >= 0 &&
-                       FLAGS_off_surface_points >= 0 &&
-                       FLAGS_init_max_points > 0,
-                   "point counts must be positive");
-  PINA_INPUT_CHECK(FLAGS_mesh_every >= 0, "--mesh_every must be >= 0");
-  // Validated before the fit, used for the outputs after it.
-  const MiseOptions mise = MiseOptionsFromFlags();
-  const Sequence sequence = OpenSequence(options);
-  Eigen::Isometry3d cam_from_world =
-      SyntheticCamFromWorld(SyntheticSequenceOptions());
-  CamFromWorldFromFlags(&cam_from_world);
-  const std::string keypoints_dir = ResolveFlagPath("keypoints_dir");
-  if (!keypoints_dir.empty()) {
-    RequireDirectory(keypoints_dir, "keypoints folder");
-  }
-  // Poses from pina_init belong to its personal body (body.npz beside them)
-  // unless a body model is given.
-  std::string body_model_path = options.body_model_path;
-  if (body_model_path.empty()) {
-    body_model_path = PersonalBodyOfPoses(options.init_poses_path);
-  }
-  BodyModel body = LoadBodyModelOrDefault(body_model_path);
-  Avatar start_avatar;
-  const std::string avatar_path = ResolveFlagPath("avatar");
-  if (!avatar_path.empty()) start_avatar = ReadAvatar(avatar_path);
-  const std::vector<bool> valid_in_file = ReadInitPosesValidity(sequence);
+// A run that a stop signal ended (after writing its checkpoint and outputs)
+// exits with 128 + the signal, what a shell reports for a process the signal
+// killed (130 for SIGINT, 143 for SIGTERM): scripts do not take the
+// unfinished fit for a finished one.
+int InterruptedExitStatus(int signal) { return 128 + signal; }
 
-  // Observations: cleaned points with PCA normals, moved to the world frame.
-  // Frames without person points are kept empty and left out below.
-  const std::vector<PreparedFrame> prepared =
-      PrepareFrames(sequence, {}, EmptyFramePolicy::kKeep);
-  const Eigen::Isometry3d world_from_cam = cam_from_world.inverse();
-  const int num_frames = static_cast<int>(sequence.frames.size());
-  std::vector<FitObservation> observations(num_frames);
-  for (int f = 0; f < num_frames; ++f) {
-    if (!prepared[f].usable()) continue;
-    observations[f] = ObservationInWorld(prepared[f].source_file,
-                                         prepared[f].points,
-                                         prepared[f].normals,
-                                         world_from_cam);
-  }
-  RequirePersonPoints(sequence, prepared);  // Before any output.
+// pina_fit's own records in a checkpoint: the body model stage 2 runs on
+// (empty: the default body) and the fitted frames (their depth image
+// indices).
+const char kBodyModelInfo[] = "body_model";
+const char kFittedFramesInfo[] = "fitted_frames";
 
-  CreateDirectories(options.output_dir);
-  LogToFile(JoinPath(options.output_dir, "pina_fit.log"));
-  LOG(INFO) << "pina_fit: " << num_frames << " frames from "
-            << options.depth_dir << ", body " << body.source << ", "
-            << NumThreads() << " threads";
+std::string CheckpointDir(const std::string& output_dir) {
+  return JoinPath(output_dir, "checkpoint");
+}
 
-  // Initial poses: the file's, or the body fitted to every frame.
-  PoseSequence initial_poses = sequence.initial_poses;
-  std::vector<bool> use = valid_in_file;
-  if (initial_poses.num_frames() == 0) {
-    LOG(INFO) << "no initial poses given (--init_poses): fitting the body "
-                 "to every frame (pina_init)";
-    const std::vector<FrameObservation> frames = LoadFrameObservations(
-        sequence, cam_from_world, FLAGS_init_max_points, keypoints_dir);
-    // With the personal body, the proxy body of both stages is the
-    // subject's own (OUT/body.npz, betas 0).
-    const std::string personal_path =
-        FLAGS_personal_body ? JoinPath(options.output_dir, "body.npz") : "";
-    BodyModel fitted_body;
-    BodyFitOptions fit_options;
-    const ClothingDetection detection = DetectLooseClothing(
-        body, fit_options, frames, sequence.camera, cam_from_world, {}, {});
-    fit_options.clothing_aware = detection.loose;
-    const BodyFitResult fit = FitSequence(body,
-                                          fit_options,
-                                          frames,
-                                          sequence.camera,
-                                          cam_from_world,
-                                          detection.first_starts,
-                                          Eigen::VectorXd(),
-                                          personal_path,
-                                          &fitted_body);
-    initial_poses = fit.poses;
-    use = fit.valid;
-    const bool personal =
-        !personal_path.empty() && std::filesystem::exists(personal_path);
-    if (personal) {
-      body = fitted_body;
-      body_model_path = personal_path;
-    }
-    WriteInitPoses(
-        JoinPath(options.output_dir, "init_poses.npz"), fit, personal);
-    const std::string unobserved =
-        DescribeUnobservedJoints(fit.observed, fit.valid);
-    if (!unobserved.empty()) {
-      LOG(INFO) << "joints " << unobserved
-                << "; the avatar keeps the proxy body's shape there";
-    }
-    LOG(INFO) << "body fit: " << fit.total_seconds << " s; wrote "
-              << JoinPath(options.output_dir, "init_poses.npz");
-  } else {
-    const std::vector<std::array<bool, kNumJoints>> observed =
-        ReadInitPosesObserved(sequence);
-    const std::string unobserved =
-        observed.empty() ? std::string()
-                         : DescribeUnobservedJoints(observed, valid_in_file);
-    if (!unobserved.empty()) {
-      LOG(INFO) << "joints " << unobserved << " (" << options.init_poses_path
-                << "); the avatar keeps the proxy body's shape there";
-    }
+// The value of a pina_fit record in a checkpoint read from `dir`.
+const std::string& CheckpointInfo(const JointFitCheckpoint& checkpoint,
+                                  const std::string& dir,
+                                  const std::string& name) {
+  const auto found = checkpoint.info.find(name);
+  PINA_INPUT_CHECK(found != checkpoint.info.end(),
+                   JointFitCheckpointManifest(dir),
+                   ": no info.",
+                   name,
+                   " line (not written by pina_fit)");
+  return found->second;
+}
+
+// "0,1,3": the depth image indices of `frames` (indices into
+// sequence.frames).
+std::string FrameList(const Sequence& sequence,
+                      const std::vector<int>& frames) {
+  std::string list;
+  for (int f : frames) {
+    list +=
+        (list.empty() ? "" : ",") + std::to_string(sequence.frames[f].index);
   }
-  // Frames with person points and a valid initial pose (a warning for each
-  // one left out).
-  const FitFrameSelection selection =
-      SelectFramesToFit(sequence, use, prepared);
-  use = selection.fitted;
+  return list;
+}
+
+// This run's command line with --resume=OUT (for the log of an interrupted
+// run).
+std::string ResumeCommand(const std::string& output_dir) {
+  std::string command = gflags::GetArgv();
+  if (command.find("--resume") == std::string::npos) {
+    command += " --resume=" + output_dir;
+  }
+  return command;
+}
+
+JointFitOptions FitOptionsFromFlags() {
+  JointFitOptions options;
+  options.surface_points = FLAGS_surface_points;
+  options.normal_points = FLAGS_normal_points;
+  options.off_surface_points = FLAGS_off_surface_points;
+  options.network_iterations = FLAGS_network_iterations;
+  options.pose_iterations = FLAGS_pose_iterations;
+  options.optimize_poses = FLAGS_optimize_poses;
+  options.time_limit_seconds = FLAGS_time_limit;
+  options.max_rounds = FLAGS_max_rounds;
+  options.seed = FLAGS_seed;
+  return options;
+}
+
+// The frames stage 2 fits, with their observations and initial poses.
+struct FitFrames {
+  FitFrameSelection selection;
+  std::vector<FitObservation> observations;
+  PoseSequence initial_poses;
+};
+
+// `valid_pose`, `prepared`, `observations` and `initial_poses` have one
+// entry per selected frame of `sequence`.
+FitFrames GatherFitFrames(const Sequence& sequence,
+                          const std::vector<bool>& valid_pose,
+                          const std::vector<PreparedFrame>& prepared,
+                          const std::vector<FitObservation>& observations,
+                          const PoseSequence& initial_poses) {
+  FitFrames fit;
+  // A warning for each frame left out.
+  fit.selection = SelectFramesToFit(sequence, valid_pose, prepared);
+  fit.initial_poses.betas = initial_poses.betas;
+  for (int f : fit.selection.frames) {
+    fit.observations.push_back(observations[f]);
+    fit.initial_poses.poses.push_back(initial_poses.poses[f]);
+    fit.initial_poses.translations.push_back(initial_poses.translations[f]);
+  }
+  return fit;
+}
+
+// The outputs of the fit's final state (interrupted or not); the avatar last
+// (its presence means the folder is complete). `initial_poses` has every
+// frame of the sequence.
+void WriteOutputs(const std::string& output_dir,
+                  const Sequence& sequence,
+                  const BodyModel& body,
+                  const MiseOptions& mise,
+                  const PoseSequence& initial_poses,
+                  const FitFrameSelection& selection,
+                  const JointFitResult& result) {
   const std::vector<int>& fitted_frames = selection.frames;
-  std::vector<FitObservation> fit_observations;
-  PoseSequence fit_poses;
-  fit_poses.betas = initial_poses.betas;
-  for (int f : fitted_frames) {
-    fit_observations.push_back(observations[f]);
-    fit_poses.poses.push_back(initial_poses.poses[f]);
-    fit_poses.translations.push_back(initial_poses.translations[f]);
-  }
-
-  // Stage 1.
-  if (avatar_path.empty()) {
-    Avatar layout = DefaultAvatarLayout();
-    layout.body_model = body_model_path;
-    layout.betas = initial_poses.betas;
-    PretrainOptions pretrain_options;
-    pretrain_options.time_limit_seconds = FLAGS_pretrain_time;
-    pretrain_options.seed = FLAGS_seed;
-    LOG(INFO) << "stage 1 (canonical pretraining on the proxy body): "
-              << FLAGS_pretrain_time << " s";
-    const PretrainResult pretrained = PretrainAvatar(
-        body, layout, pretrain_options, [](const PretrainIteration& row) {
-          if (row.iteration % 100 != 0) return;
-          LOG(INFO) << "stage 1: " << row.problem << " iteration "
-                    << row.iteration << ", loss " << row.cost << ", "
-                    << row.seconds << " s, about "
-                    << std::max(0.0, FLAGS_pretrain_time - row.seconds)
-                    << " s left";
-        });
-    LOG(INFO) << "stage 1 done: near-surface SDF RMS "
-              << 1e3 * pretrained.final_errors.near_surface_sdf_rms
-              << " mm, skinning L1 " << pretrained.final_errors.skinning_l1;
-    start_avatar = pretrained.avatar;
-  } else if (start_avatar.betas.size() != initial_poses.betas.size() ||
-             !start_avatar.betas.isApprox(initial_poses.betas, 1e-9)) {
-    LOG(WARNING) << avatar_path
-                 << ": its body shape (betas) differs from the initial "
-                    "poses'; the avatar's is used";
-  }
-
-  // Stage 2.
-  JointFitOptions fit_options;
-  fit_options.surface_points = FLAGS_surface_points;
-  fit_options.normal_points = FLAGS_normal_points;
-  fit_options.off_surface_points = FLAGS_off_surface_points;
-  fit_options.network_iterations = FLAGS_network_iterations;
-  fit_options.pose_iterations = FLAGS_pose_iterations;
-  fit_options.optimize_poses = FLAGS_optimize_poses;
-  fit_options.time_limit_seconds = FLAGS_time_limit;
-  fit_options.seed = FLAGS_seed;
-  LOG(INFO) << "stage 2 (joint fit of shape, skinning and "
-            << fit_observations.size() << " poses): " << FLAGS_time_limit
-            << " s";
-  JointFitCallbacks callbacks;
-  callbacks.progress = [](const JointFitIteration& row) {
-    if (row.stage == "networks" && row.iteration % 5 != 0) return;
-    LOG(INFO) << "stage 2: round " << row.round << ", " << row.stage
-              << " iteration " << row.iteration << ", loss " << row.cost << ", "
-              << row.seconds << " s, about "
-              << std::max(0.0, FLAGS_time_limit - row.seconds) << " s left";
-  };
-  const JointFitResult result = FitAvatarToFrames(
-      body, start_avatar, fit_observations, fit_poses, fit_options, callbacks);
-  double before = 0, after = 0;
-  for (size_t k = 0; k < fitted_frames.size(); ++k) {
-    before += result.initial_errors[k].mean_abs_sdf / fitted_frames.size();
-    after += result.final_errors[k].mean_abs_sdf / fitted_frames.size();
-  }
-  LOG(INFO) << "stage 2 done: " << result.rounds << " rounds, "
-            << result.seconds << " s; mean |SDF| at the observed points "
-            << 1e3 * before << " mm -> " << 1e3 * after << " mm";
-
-  // Outputs; the avatar last (its presence means the folder is complete).
+  const int num_frames = static_cast<int>(sequence.frames.size());
   // preview.png: the canonical avatar and up to four posed frames. The
   // skeleton and the box are the same for every frame.
   const CanonicalSkeleton skeleton(BodyPoser(body, result.avatar.betas),
@@ -296,10 +239,10 @@ int Run() {
   const Eigen::AlignedBox3d box = CanonicalAvatarBox(result.avatar, body);
   std::vector<TriangleMesh> preview = {CanonicalAvatarMesh(
       result.avatar, result.avatar.canonical_pose, box, mise)};
-  WriteMesh(JoinPath(options.output_dir, "canonical.ply"), preview[0]);
+  WriteMesh(JoinPath(output_dir, "canonical.ply"), preview[0]);
   const int num_fitted = static_cast<int>(fitted_frames.size());
   const int preview_step = std::max(1, (num_fitted + 3) / 4);
-  const std::string mesh_dir = JoinPath(options.output_dir, "meshes");
+  const std::string mesh_dir = JoinPath(output_dir, "meshes");
   if (FLAGS_mesh_every > 0) CreateDirectories(mesh_dir);
   for (int k = 0; k < num_fitted; ++k) {
     const bool write = FLAGS_mesh_every > 0 && k % FLAGS_mesh_every == 0;
@@ -318,23 +261,20 @@ int Run() {
     }
     if (k % preview_step == 0) preview.push_back(posed);
   }
-  WriteMeshPreview(JoinPath(options.output_dir, "preview.png"),
-                   preview,
-                   MeshPreviewOptions());
+  WriteMeshPreview(
+      JoinPath(output_dir, "preview.png"), preview, MeshPreviewOptions());
   std::ostringstream losses;
   losses << "stage,round,iteration,seconds,loss\n";
   for (const JointFitIteration& row : result.iterations) {
     losses << row.stage << ',' << row.round << ',' << row.iteration << ','
            << row.seconds << ',' << row.cost << '\n';
   }
-  WriteStringAtomically(JoinPath(options.output_dir, "losses.csv"),
-                        losses.str());
-  WriteLossPlot(JoinPath(options.output_dir, "losses.png"),
+  WriteStringAtomically(JoinPath(output_dir, "losses.csv"), losses.str());
+  WriteLossPlot(JoinPath(output_dir, "losses.png"),
                 ParseLossesCsv(losses.str(), "losses.csv"),
                 LossPlotOptions());
   WriteFileAtomically(
-      JoinPath(options.output_dir, "frame_errors.csv"),
-      [&](const std::string& temp) {
+      JoinPath(output_dir, "frame_errors.csv"), [&](const std::string& temp) {
         std::ofstream csv(temp);
         csv << "frame,depth_file,mean_abs_sdf_before_mm,mean_abs_sdf_after_mm,"
                "without_root_after\n";
@@ -358,15 +298,308 @@ int Run() {
     all_poses.translations[fitted_frames[k]] = result.poses.translations[k];
     errors[fitted_frames[k]] = result.final_errors[k].mean_abs_sdf;
   }
-  WritePosesWithValidity(JoinPath(options.output_dir, "poses.npz"),
+  WritePosesWithValidity(JoinPath(output_dir, "poses.npz"),
                          all_poses,
-                         use,
+                         selection.fitted,
                          "mean_abs_sdf",
                          errors);
-  WriteAvatar(JoinPath(options.output_dir, "fitted.avatar"), result.avatar);
-  LOG(INFO) << "wrote " << JoinPath(options.output_dir, "fitted.avatar")
+  WriteAvatar(JoinPath(output_dir, "fitted.avatar"), result.avatar);
+  LOG(INFO) << "wrote " << JoinPath(output_dir, "fitted.avatar")
             << ", poses.npz, canonical.ply and meshes/; "
             << selection.ToString();
+}
+
+int Run() {
+  SequenceOptions options = SequenceOptionsFromFlags();
+  // A resumed fit writes into the folder it continues.
+  const bool resume = !FLAGS_resume.empty();
+  if (resume && options.output_dir.empty()) options.output_dir = FLAGS_resume;
+  PINA_INPUT_CHECK(!options.output_dir.empty(),
+                   "no output folder given (--output_dir)");
+  const auto folder = [](const std::string& path) {
+    return (std::filesystem::absolute(path) / "").lexically_normal();
+  };
+  PINA_INPUT_CHECK(
+      !resume || folder(options.output_dir) == folder(FLAGS_resume),
+      "--resume=",
+      FLAGS_resume,
+      " but --output_dir=",
+      options.output_dir,
+      ": a fit resumes in its own output folder");
+  const std::string& output_dir = options.output_dir;
+  PINA_INPUT_CHECK(FLAGS_time_limit > 0 && FLAGS_pretrain_time > 0,
+                   "--time_limit and --pretrain_time must be positive");
+  PINA_INPUT_CHECK(FLAGS_checkpoint_every >= 0 && FLAGS_max_rounds >= 0,
+                   "--checkpoint_every and --max_rounds must be >= 0");
+  PINA_INPUT_CHECK(FLAGS_surface_points > 0 && FLAGS_normal_points >= 0 &&
+                       FLAGS_off_surface_points >= 0 &&
+                       FLAGS_init_max_points > 0,
+                   "point counts must be positive");
+  PINA_INPUT_CHECK(FLAGS_mesh_every >= 0, "--mesh_every must be >= 0");
+  // Validated before the fit, used for the outputs after it.
+  const MiseOptions mise = MiseOptionsFromFlags();
+  // Resuming: the checkpoint, and the initial poses of the run it continues
+  // (when the sequence has none, that run's own body fit, OUT/init_poses.npz).
+  const std::string checkpoint_dir = CheckpointDir(output_dir);
+  JointFitCheckpoint checkpoint;
+  if (resume) {
+    checkpoint = ReadJointFitCheckpoint(checkpoint_dir);
+    if (options.init_poses_path.empty()) {
+      options.init_poses_path = JoinPath(output_dir, "init_poses.npz");
+    }
+  }
+  const Sequence sequence = OpenSequence(options);
+  Eigen::Isometry3d cam_from_world =
+      SyntheticCamFromWorld(SyntheticSequenceOptions());
+  CamFromWorldFromFlags(&cam_from_world);
+  const std::string keypoints_dir = ResolveFlagPath("keypoints_dir");
+  if (!keypoints_dir.empty()) {
+    RequireDirectory(keypoints_dir, "keypoints folder");
+  }
+  // Poses from pina_init belong to its personal body (body.npz beside them)
+  // unless a body model is given; a resumed fit runs on the body it ran on.
+  std::string body_model_path = options.body_model_path;
+  if (resume) {
+    body_model_path =
+        CheckpointInfo(checkpoint, checkpoint_dir, kBodyModelInfo);
+  } else if (body_model_path.empty()) {
+    body_model_path = PersonalBodyOfPoses(options.init_poses_path);
+  }
+  BodyModel body = LoadBodyModelOrDefault(body_model_path);
+  Avatar start_avatar;
+  const std::string avatar_path = ResolveFlagPath("avatar");
+  if (!resume && !avatar_path.empty()) start_avatar = ReadAvatar(avatar_path);
+  const std::vector<bool> valid_in_file = ReadInitPosesValidity(sequence);
+
+  // Observations: cleaned points with PCA normals, moved to the world frame.
+  // Frames without person points are kept empty and left out below.
+  const std::vector<PreparedFrame> prepared =
+      PrepareFrames(sequence, {}, EmptyFramePolicy::kKeep);
+  const Eigen::Isometry3d world_from_cam = cam_from_world.inverse();
+  const int num_frames = static_cast<int>(sequence.frames.size());
+  std::vector<FitObservation> observations(num_frames);
+  for (int f = 0; f < num_frames; ++f) {
+    if (!prepared[f].usable()) continue;
+    observations[f] = ObservationInWorld(prepared[f].source_file,
+                                         prepared[f].points,
+                                         prepared[f].normals,
+                                         world_from_cam);
+  }
+  RequirePersonPoints(sequence, prepared);  // Before any output.
+  const JointFitOptions fit_options = FitOptionsFromFlags();
+  PoseSequence initial_poses = sequence.initial_poses;
+  FitFrames to_fit;
+  if (resume) {
+    // The same frames, points, initial poses and options as the run it
+    // continues, checked before anything is written.
+    to_fit = GatherFitFrames(
+        sequence, valid_in_file, prepared, observations, initial_poses);
+    const std::string& fitted =
+        CheckpointInfo(checkpoint, checkpoint_dir, kFittedFramesInfo);
+    PINA_INPUT_CHECK(FrameList(sequence, to_fit.selection.frames) == fitted,
+                     checkpoint_dir,
+                     ": made for a fit of frames ",
+                     fitted,
+                     ", but this input selects frames ",
+                     FrameList(sequence, to_fit.selection.frames));
+    CheckJointFitCheckpoint(checkpoint,
+                            checkpoint_dir,
+                            to_fit.observations,
+                            to_fit.initial_poses,
+                            fit_options);
+  }
+
+  CreateDirectories(output_dir);
+  LogToFile(JoinPath(output_dir, "pina_fit.log"), /*append=*/resume);
+  LOG(INFO) << "pina_fit: " << num_frames << " frames from "
+            << options.depth_dir << ", body " << body.source << ", "
+            << NumThreads() << " threads";
+  if (!resume) {
+    // Initial poses: the file's, or the body fitted to every frame.
+    std::vector<bool> use = valid_in_file;
+    if (initial_poses.num_frames() == 0) {
+      LOG(INFO) << "no initial poses given (--init_poses): fitting the body "
+                   "to every frame (pina_init)";
+      const std::vector<FrameObservation> frames = LoadFrameObservations(
+          sequence, cam_from_world, FLAGS_init_max_points, keypoints_dir);
+      // With the personal body, the proxy body of both stages is the
+      // subject's own (OUT/body.npz, betas 0).
+      const std::string personal_path =
+          FLAGS_personal_body ? JoinPath(output_dir, "body.npz") : "";
+      BodyModel fitted_body;
+      BodyFitOptions body_fit_options;
+      const ClothingDetection detection = DetectLooseClothing(body,
+                                                              body_fit_options,
+                                                              frames,
+                                                              sequence.camera,
+                                                              cam_from_world,
+                                                              {},
+                                                              {});
+      body_fit_options.clothing_aware = detection.loose;
+      const BodyFitResult fit = FitSequence(body,
+                                            body_fit_options,
+                                            frames,
+                                            sequence.camera,
+                                            cam_from_world,
+                                            detection.first_starts,
+                                            Eigen::VectorXd(),
+                                            personal_path,
+                                            &fitted_body);
+      initial_poses = fit.poses;
+      use = fit.valid;
+      const bool personal =
+          !personal_path.empty() && std::filesystem::exists(personal_path);
+      if (personal) {
+        body = fitted_body;
+        body_model_path = personal_path;
+      }
+      WriteInitPoses(JoinPath(output_dir, "init_poses.npz"), fit, personal);
+      const std::string unobserved =
+          DescribeUnobservedJoints(fit.observed, fit.valid);
+      if (!unobserved.empty()) {
+        LOG(INFO) << "joints " << unobserved
+                  << "; the avatar keeps the proxy body's shape there";
+      }
+      LOG(INFO) << "body fit: " << fit.total_seconds << " s; wrote "
+                << JoinPath(output_dir, "init_poses.npz");
+    } else {
+      const std::vector<std::array<bool, kNumJoints>> observed =
+          ReadInitPosesObserved(sequence);
+      const std::string unobserved =
+          observed.empty() ? std::string()
+                           : DescribeUnobservedJoints(observed, valid_in_file);
+      if (!unobserved.empty()) {
+        LOG(INFO) << "joints " << unobserved << " (" << options.init_poses_path
+                  << "); the avatar keeps the proxy body's shape there";
+      }
+    }
+    // Frames with person points and a valid initial pose.
+    to_fit =
+        GatherFitFrames(sequence, use, prepared, observations, initial_poses);
+
+    // Stage 1.
+    if (avatar_path.empty()) {
+      Avatar layout = DefaultAvatarLayout();
+      layout.body_model = body_model_path;
+      layout.betas = initial_poses.betas;
+      PretrainOptions pretrain_options;
+      pretrain_options.time_limit_seconds = FLAGS_pretrain_time;
+      pretrain_options.seed = FLAGS_seed;
+      LOG(INFO) << "stage 1 (canonical pretraining on the proxy body): "
+                << FLAGS_pretrain_time << " s";
+      const PretrainResult pretrained = PretrainAvatar(
+          body, layout, pretrain_options, [](const PretrainIteration& row) {
+            if (row.iteration % 100 != 0) return;
+            LOG(INFO) << "stage 1: " << row.problem << " iteration "
+                      << row.iteration << ", loss " << row.cost << ", "
+                      << row.seconds << " s, about "
+                      << std::max(0.0, FLAGS_pretrain_time - row.seconds)
+                      << " s left";
+          });
+      LOG(INFO) << "stage 1 done: near-surface SDF RMS "
+                << 1e3 * pretrained.final_errors.near_surface_sdf_rms
+                << " mm, skinning L1 " << pretrained.final_errors.skinning_l1;
+      start_avatar = pretrained.avatar;
+    } else if (start_avatar.betas.size() != initial_poses.betas.size() ||
+               !start_avatar.betas.isApprox(initial_poses.betas, 1e-9)) {
+      LOG(WARNING) << avatar_path
+                   << ": its body shape (betas) differs from the initial "
+                      "poses'; the avatar's is used";
+    }
+  }
+
+  // Stage 2, from the start or from the checkpoint. A stop signal ends it
+  // after the running solver iteration: the checkpoint and the outputs are
+  // written, and the exit status says so. (Before this, a signal ends the
+  // tool at once: there is nothing to save.)
+  InstallStopSignalHandlers();
+  const auto write_checkpoint = [&](const JointFitState& state) {
+    const auto start = std::chrono::steady_clock::now();
+    JointFitCheckpoint written = MakeJointFitCheckpoint(
+        state, to_fit.observations, to_fit.initial_poses, fit_options);
+    // Absolute: a resumed run may start from another folder.
+    written.info[kBodyModelInfo] =
+        body_model_path.empty()
+            ? ""
+            : std::filesystem::absolute(body_model_path).string();
+    written.info[kFittedFramesInfo] =
+        FrameList(sequence, to_fit.selection.frames);
+    WriteJointFitCheckpoint(checkpoint_dir, written);
+    LOG(INFO) << "checkpoint after " << state.rounds << " rounds, "
+              << state.seconds << " s of stage 2: " << checkpoint_dir << " ("
+              << std::chrono::duration<double>(
+                     std::chrono::steady_clock::now() - start)
+                     .count()
+              << " s)";
+  };
+  double last_checkpoint = resume ? checkpoint.state.seconds : 0.0;
+  JointFitCallbacks callbacks;
+  callbacks.progress = [](const JointFitIteration& row) {
+    if (row.stage == "networks" && row.iteration % 5 != 0) return;
+    LOG(INFO) << "stage 2: round " << row.round << ", " << row.stage
+              << " iteration " << row.iteration << ", loss " << row.cost << ", "
+              << row.seconds << " s, about "
+              << std::max(0.0, FLAGS_time_limit - row.seconds) << " s left";
+  };
+  callbacks.round_done = [&](const JointFitState& state) {
+    if (FLAGS_checkpoint_every <= 0 ||
+        state.seconds - last_checkpoint < FLAGS_checkpoint_every) {
+      return;
+    }
+    write_checkpoint(state);
+    last_checkpoint = state.seconds;
+  };
+  callbacks.should_stop = [] { return StopSignal() != 0; };
+  JointFitResult result;
+  if (resume) {
+    LOG(INFO) << "stage 2 resumed from " << checkpoint_dir << " after "
+              << checkpoint.state.rounds << " rounds, "
+              << checkpoint.state.seconds << " s of " << FLAGS_time_limit
+              << " s";
+    result = ContinueJointFit(body,
+                              to_fit.observations,
+                              to_fit.initial_poses,
+                              fit_options,
+                              checkpoint.state,
+                              callbacks);
+  } else {
+    LOG(INFO) << "stage 2 (joint fit of shape, skinning and "
+              << to_fit.observations.size() << " poses): " << FLAGS_time_limit
+              << " s";
+    result = FitAvatarToFrames(body,
+                               start_avatar,
+                               to_fit.observations,
+                               to_fit.initial_poses,
+                               fit_options,
+                               callbacks);
+  }
+  // The last state first: the outputs take a while.
+  write_checkpoint(result);
+  const size_t num_fitted = to_fit.selection.frames.size();
+  double before = 0, after = 0;
+  for (size_t k = 0; k < num_fitted; ++k) {
+    before += result.initial_errors[k].mean_abs_sdf / num_fitted;
+    after += result.final_errors[k].mean_abs_sdf / num_fitted;
+  }
+  LOG(INFO) << (result.interrupted
+                    ? "stage 2 interrupted by " + StopSignalName(StopSignal())
+                    : std::string("stage 2 done"))
+            << ": " << result.rounds << " rounds, " << result.seconds
+            << " s; mean |SDF| at the observed points " << 1e3 * before
+            << " mm -> " << 1e3 * after << " mm";
+  WriteOutputs(output_dir,
+               sequence,
+               body,
+               mise,
+               initial_poses,
+               to_fit.selection,
+               result);
+  if (result.interrupted) {
+    LOG(INFO) << "the outputs are those of the interrupted fit; continue it "
+                 "with: "
+              << ResumeCommand(output_dir);
+    return InterruptedExitStatus(StopSignal());
+  }
   return 0;
 }
 
@@ -381,6 +614,11 @@ int main(int argc, char** argv) {
       argc,
       argv,
       "pina_fit --flagfile=seq.flags --output_dir=OUT [--avatar=A.avatar]\n"
-      "Learns the avatar of the sequence (PINA stages 1 and 2).",
+      "Learns the avatar of the sequence (PINA stages 1 and 2). Stage 2 "
+      "writes a checkpoint to OUT/checkpoint/ every --checkpoint_every "
+      "seconds and when it ends; SIGINT or SIGTERM during stage 2 writes one "
+      "and the outputs, then exits with status 128 + the signal (130 for "
+      "SIGINT, 143 for SIGTERM). The same command with --resume=OUT "
+      "continues it.",
       pina::Run);
 }

@@ -266,8 +266,8 @@ namespace {
 // dates and pids in their names, which users cannot find).
 class FileLogSink : public google::LogSink {
  public:
-  explicit FileLogSink(const std::string& path)
-      : file_(std::fopen(path.c_str(), "w")) {
+  FileLogSink(const std::string& path, bool append)
+      : file_(std::fopen(path.c_str(), append ? "a" : "w")) {
     PINA_INPUT_CHECK(
         file_ != nullptr, "cannot open log file '", path, "' for writing");
   }
@@ -293,12 +293,12 @@ class FileLogSink : public google::LogSink {
 
 }  // namespace
 
-void LogToFile(const std::string& log_path) {
+void LogToFile(const std::string& log_path, bool append) {
   static FileLogSink* sink = nullptr;  // Lives until the process exits.
   if (sink != nullptr) {
     google::RemoveLogSink(sink);
   }
-  sink = new FileLogSink(log_path);
+  sink = new FileLogSink(log_path, append);
   google::AddLogSink(sink);
   // In the file only (stderr carries nothing but the one error line on bad
   // input): how this run's OpenMP threads waited.

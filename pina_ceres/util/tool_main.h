@@ -48,8 +48,10 @@ std::string ToolHelp(const std::string& program,
                      const std::vector<std::string>* shared_flags = nullptr);
 
 // Starts writing a log file next to the outputs (called by tools once the
-// output folder is known); its first line records OMP_WAIT_POLICY.
-void LogToFile(const std::string& log_path);
+// output folder is known); its first line records OMP_WAIT_POLICY. With
+// `append` the file's earlier lines are kept (a resumed run's log follows the
+// run it continues).
+void LogToFile(const std::string& log_path, bool append = false);
 
 }  // namespace pina
 
