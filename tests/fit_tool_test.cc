@@ -6,6 +6,7 @@
 // a missing, damaged or foreign checkpoint fails with one line. Short time
 // limits: what is tested is the tool's plumbing (the fit itself is tested in
 // fit/joint_fit_test, checkpoints in fit/joint_fit_checkpoint_test).
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -76,20 +77,35 @@ std::string MakeSequence(const std::string& root) {
 pid_t StartFit(const std::string& cwd,
                const std::string& arguments,
                const std::string& extra) {
+  // Everything the child needs is made before fork(): the child of a
+  // multithreaded process may only make async-signal-safe calls.
   std::vector<std::string> words = {PINA_FIT_BINARY};
   std::istringstream split(arguments + kFastFlags + " " + extra);
   for (std::string word; split >> word;) words.push_back(word);
+  std::vector<char*> argv;
+  for (std::string& word : words) argv.push_back(word.data());
+  argv.push_back(nullptr);
+  // OMP_WAIT_POLICY set: the tool does not re-execute itself.
+  std::vector<std::string> variables = {"OMP_WAIT_POLICY=PASSIVE"};
+  for (char** variable = environ; *variable != nullptr; ++variable) {
+    if (std::string(*variable).rfind("OMP_WAIT_POLICY=", 0) != 0) {
+      variables.push_back(*variable);
+    }
+  }
+  std::vector<char*> envp;
+  for (std::string& variable : variables) envp.push_back(variable.data());
+  envp.push_back(nullptr);
+  const std::string out_path = JoinPath(cwd, "stdout.txt");
+  const std::string err_path = JoinPath(cwd, "stderr.txt");
   const pid_t pid = fork();
   if (pid == 0) {
-    std::vector<char*> argv;
-    for (std::string& word : words) argv.push_back(word.data());
-    argv.push_back(nullptr);
-    if (chdir(cwd.c_str()) != 0 || !std::freopen("stdout.txt", "w", stdout) ||
-        !std::freopen("stderr.txt", "w", stderr)) {
+    const int out = open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int err = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (out < 0 || err < 0 || chdir(cwd.c_str()) != 0 ||
+        dup2(out, STDOUT_FILENO) < 0 || dup2(err, STDERR_FILENO) < 0) {
       _exit(127);
     }
-    setenv("OMP_WAIT_POLICY", "PASSIVE", 1);  // No re-execution.
-    execv(argv[0], argv.data());
+    execve(argv[0], argv.data(), envp.data());
     _exit(127);
   }
   return pid;
