@@ -94,6 +94,12 @@ DEFINE_int32(network_iterations,
 DEFINE_int32(pose_iterations,
              pina::JointFitOptions().pose_iterations,
              "Levenberg-Marquardt iterations of the poses per round.");
+DEFINE_int32(frames_per_round,
+             pina::JointFitOptions().frames_per_round,
+             "Frames each stage-2 round works on (0: all): a longer sequence "
+             "is fitted in batches, one frame from each of that many equal "
+             "stretches of it, so that a round costs the same however long "
+             "the sequence is.");
 DEFINE_bool(optimize_poses,
             true,
             "Refine the poses (PINA); off: the initial poses are kept.");
@@ -187,6 +193,7 @@ JointFitOptions FitOptionsFromFlags() {
   options.off_surface_points = FLAGS_off_surface_points;
   options.network_iterations = FLAGS_network_iterations;
   options.pose_iterations = FLAGS_pose_iterations;
+  options.frames_per_round = FLAGS_frames_per_round;
   options.optimize_poses = FLAGS_optimize_poses;
   options.time_limit_seconds = FLAGS_time_limit;
   options.max_rounds = FLAGS_max_rounds;
@@ -329,8 +336,10 @@ int Run() {
   const std::string& output_dir = options.output_dir;
   PINA_INPUT_CHECK(FLAGS_time_limit > 0 && FLAGS_pretrain_time > 0,
                    "--time_limit and --pretrain_time must be positive");
-  PINA_INPUT_CHECK(FLAGS_checkpoint_every >= 0 && FLAGS_max_rounds >= 0,
-                   "--checkpoint_every and --max_rounds must be >= 0");
+  PINA_INPUT_CHECK(FLAGS_checkpoint_every >= 0 && FLAGS_max_rounds >= 0 &&
+                       FLAGS_frames_per_round >= 0,
+                   "--checkpoint_every, --max_rounds and --frames_per_round "
+                   "must be >= 0");
   PINA_INPUT_CHECK(FLAGS_surface_points > 0 && FLAGS_normal_points >= 0 &&
                        FLAGS_off_surface_points >= 0 &&
                        FLAGS_init_max_points > 0,

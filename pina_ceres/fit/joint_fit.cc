@@ -504,15 +504,21 @@ JointFitState StartState(const AvatarContext& context,
   return state;
 }
 
-// Step 1 of a round: Levenberg-Marquardt over every frame's pose and
-// translation, the networks held constant.
-void PoseStep(const std::vector<FrameTerms>& terms,
+// Step 1 of a round: Levenberg-Marquardt over the pose and translation of
+// the round's frames (`terms[k]` is frame batch[k]'s), the networks held
+// constant, and so are the neighbours outside the batch that the temporal
+// terms reach.
+void PoseStep(const std::vector<int>& batch,
+              const std::vector<FrameTerms>& terms,
               const PoseSequence& initial_poses,
               const JointFitOptions& options,
               double time_left,
               RecordingCallback* callback,
               JointFitState* state) {
-  const int num_frames = static_cast<int>(terms.size());
+  CHECK_EQ(batch.size(), terms.size());
+  const int num_frames = state->poses.num_frames();
+  std::vector<bool> in_batch(num_frames, false);
+  for (int f : batch) in_batch[f] = true;
   std::vector<PoseVector>& poses = state->poses.poses;
   std::vector<Eigen::Vector3d>& translations = state->poses.translations;
   double* shape_weights = state->avatar.shape_parameters.data();
@@ -543,11 +549,21 @@ void PoseStep(const std::vector<FrameTerms>& terms,
   PoseResidualWeights temporal_weights;
   temporal_weights.rotation = options.temporal_rotation_weight;
   temporal_weights.translation = options.temporal_translation_weight;
-  for (int f = 0; f < num_frames; ++f) {
-    add_term(terms[f].surface.get(), terms[f].surface_loss.get(), f);
-    add_term(terms[f].off_surface.get(), terms[f].off_loss.get(), f);
+  // Consecutive frames a and a + 1 (each pair once).
+  const auto add_temporal = [&](int a) {
+    problem.AddResidualBlock(new TemporalSmoothnessCost(temporal_weights),
+                             nullptr,
+                             poses[a].data(),
+                             translations[a].data(),
+                             poses[a + 1].data(),
+                             translations[a + 1].data());
+  };
+  for (size_t k = 0; k < batch.size(); ++k) {
+    const int f = batch[k];
+    add_term(terms[k].surface.get(), terms[k].surface_loss.get(), f);
+    add_term(terms[k].off_surface.get(), terms[k].off_loss.get(), f);
     if (options.pose_step_normals) {
-      add_term(terms[f].normal.get(), terms[f].normal_loss.get(), f);
+      add_term(terms[k].normal.get(), terms[k].normal_loss.get(), f);
     }
     problem.AddResidualBlock(new InitialPoseCost(initial_poses.poses[f],
                                                  initial_poses.translations[f],
@@ -555,13 +571,16 @@ void PoseStep(const std::vector<FrameTerms>& terms,
                              nullptr,
                              poses[f].data(),
                              translations[f].data());
-    if (f > 0) {
-      problem.AddResidualBlock(new TemporalSmoothnessCost(temporal_weights),
-                               nullptr,
-                               poses[f - 1].data(),
-                               translations[f - 1].data(),
-                               poses[f].data(),
-                               translations[f].data());
+    if (f > 0) add_temporal(f - 1);
+    if (f + 1 < num_frames && !in_batch[f + 1]) add_temporal(f);
+  }
+  for (int f : batch) {
+    for (int neighbour : {f - 1, f + 1}) {
+      if (neighbour < 0 || neighbour >= num_frames || in_batch[neighbour]) {
+        continue;
+      }
+      problem.SetParameterBlockConstant(poses[neighbour].data());
+      problem.SetParameterBlockConstant(translations[neighbour].data());
     }
   }
   problem.SetParameterBlockConstant(shape_weights);
@@ -570,7 +589,7 @@ void PoseStep(const std::vector<FrameTerms>& terms,
 
   ceres::Solver::Options solver_options;
   solver_options.linear_solver_type =
-      num_frames == 1 ? ceres::DENSE_QR : ceres::SPARSE_NORMAL_CHOLESKY;
+      batch.size() == 1 ? ceres::DENSE_QR : ceres::SPARSE_NORMAL_CHOLESKY;
   if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(
           solver_options.sparse_linear_algebra_library_type)) {
     solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
@@ -588,14 +607,16 @@ void PoseStep(const std::vector<FrameTerms>& terms,
   VLOG(1) << "poses: " << summary.BriefReport();
 }
 
-// Step 2 of a round: L-BFGS over the shape and skinning weights, the poses
-// held constant.
+// Step 2 of a round: L-BFGS over the shape and skinning weights on the
+// round's terms (`terms[k]` is frame batch[k]'s), the poses held constant.
 void NetworkStep(const AvatarContext& context,
+                 const std::vector<int>& batch,
                  const std::vector<FrameTerms>& terms,
                  const JointFitOptions& options,
                  double time_left,
                  RecordingCallback* callback,
                  JointFitState* state) {
+  CHECK_EQ(batch.size(), terms.size());
   const int num_frames = static_cast<int>(terms.size());
   const int num_shape = context.shape.num_parameters();
   const int num_skinning = context.skinning.num_parameters();
@@ -628,8 +649,8 @@ void NetworkStep(const AvatarContext& context,
             skinning_weights.end(),
             parameters.begin() + num_shape);
   for (int f = 0; f < num_frames; ++f) {
-    const PoseVector& pose = state->poses.poses[f];
-    const Eigen::Vector3d& translation = state->poses.translations[f];
+    const PoseVector& pose = state->poses.poses[batch[f]];
+    const Eigen::Vector3d& translation = state->poses.translations[batch[f]];
     std::copy(pose.data(),
               pose.data() + kNumPoseParameters,
               parameters.begin() + objective.block_offset(2 + 2 * f));
@@ -689,9 +710,12 @@ JointFitResult RunRounds(const AvatarContext& context,
       break;
     }
     const int round = state.rounds;
+    JointFitRound batch;
+    batch.round = round;
+    batch.frames = RoundFrames(num_frames, options.frames_per_round, round);
     std::vector<FrameTerms> terms;
-    terms.reserve(num_frames);
-    for (int f = 0; f < num_frames; ++f) {
+    terms.reserve(batch.frames.size());
+    for (int f : batch.frames) {
       std::mt19937_64 random = SampleGenerator(options.seed, round, f);
       terms.push_back(MakeFrameTerms(context,
                                      DrawSamples(context,
@@ -703,7 +727,16 @@ JointFitResult RunRounds(const AvatarContext& context,
                                                  &random),
                                      state.poses.poses[f],
                                      options));
+      const FrameTerms& t = terms.back();
+      for (const ResidualTerm* term :
+           std::initializer_list<const ResidualTerm*>{t.surface.get(),
+                                                      t.normal.get(),
+                                                      t.off_surface.get(),
+                                                      t.eikonal.get()}) {
+        if (term != nullptr) batch.num_samples += term->num_samples();
+      }
     }
+    if (callbacks.round_started) callbacks.round_started(batch);
     // A step with its own callback; whether a stop request ended it.
     const auto run_step = [&](const char* stage, const auto& step) {
       RecordingCallback callback(
@@ -713,16 +746,27 @@ JointFitResult RunRounds(const AvatarContext& context,
     };
     if (options.optimize_poses) {
       interrupted = run_step("poses", [&](double time_left, auto* callback) {
-        PoseStep(terms, initial_poses, options, time_left, callback, &state);
+        PoseStep(batch.frames,
+                 terms,
+                 initial_poses,
+                 options,
+                 time_left,
+                 callback,
+                 &state);
       });
     }
     if (!interrupted && options.optimize_networks &&
         seconds() < options.time_limit_seconds) {
-      interrupted =
-          stop_requested() ||
-          run_step("networks", [&](double time_left, auto* callback) {
-            NetworkStep(context, terms, options, time_left, callback, &state);
-          });
+      interrupted = stop_requested() ||
+                    run_step("networks", [&](double time_left, auto* callback) {
+                      NetworkStep(context,
+                                  batch.frames,
+                                  terms,
+                                  options,
+                                  time_left,
+                                  callback,
+                                  &state);
+                    });
     }
     if (interrupted) break;
     state.rounds = round + 1;
@@ -745,6 +789,24 @@ JointFitResult RunRounds(const AvatarContext& context,
 }
 
 }  // namespace
+
+std::vector<int> RoundFrames(int num_frames, int frames_per_round, int round) {
+  CHECK_GE(num_frames, 0);
+  CHECK_GE(frames_per_round, 0);
+  CHECK_GE(round, 0);
+  std::vector<int> batch;
+  if (frames_per_round == 0 || frames_per_round >= num_frames) {
+    batch.resize(num_frames);
+    std::iota(batch.begin(), batch.end(), 0);
+    return batch;
+  }
+  for (int s = 0; s < frames_per_round; ++s) {
+    const int64_t begin = int64_t{s} * num_frames / frames_per_round;
+    const int64_t end = int64_t{s + 1} * num_frames / frames_per_round;
+    batch.push_back(static_cast<int>(begin + round % (end - begin)));
+  }
+  return batch;
+}
 
 JointFitResult FitAvatarToFrames(const BodyModel& body,
                                  const Avatar& initial,

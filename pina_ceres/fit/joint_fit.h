@@ -17,15 +17,22 @@
 // pose_residuals.h). The L1 norms are Ceres' SoftLOneLoss (smooth near 0).
 //
 // Optimisation: rounds of block-coordinate descent on that one objective.
-// Every round draws fresh samples (observed subsets, off-surface points around
-// the current poses; frame f's samples in round r from a generator seeded by
-// (seed, r, f) alone), then
-//   1. poses: one ceres::Problem over all frames' pose and translation blocks
+// Every round works on a batch of at most frames_per_round frames
+// (RoundFrames: one frame from each of that many equal stretches of the
+// sequence, the next one of each stretch every round, so that every frame
+// and every part of a turn is visited every ceil(frames / batch) rounds),
+// which makes a round's cost independent of the sequence's length. It draws
+// fresh samples from the batch's frames (observed subsets, off-surface points
+// around the current poses; frame f's samples in round r from a generator
+// seeded by (seed, r, f) alone), then
+//   1. poses: one ceres::Problem over the batch's pose and translation blocks
 //      with the networks held constant (Levenberg-Marquardt; the deformed
 //      terms enter as residual blocks through ResidualTermCache, their pose
-//      rows batched), then
+//      rows batched; the temporal terms reach the neighbours outside the
+//      batch, held constant), then
 //   2. networks: shape and skinning weights with the poses held constant, by
-//      ceres::GradientProblemSolver (L-BFGS) on TermObjective.
+//      ceres::GradientProblemSolver (L-BFGS) on TermObjective over the batch's
+//      terms.
 // Why not one L-BFGS over everything: 10^4-10^5 network weights and 75 pose
 // values per frame have curvatures orders of magnitude apart, which a single
 // quasi-Newton scaling handles badly, while the pose blocks are small enough
@@ -131,6 +138,10 @@ struct JointFitOptions {
   // The normal term also in the pose step (its rows are per-sample VJPs,
   // slower than the batched SDF rows).
   bool pose_step_normals = false;
+  // Frames per round (0: all): a sequence longer than this is worked on in
+  // batches (RoundFrames). A sequence of at most this many frames runs every
+  // frame every round, as a full-batch fit.
+  int frames_per_round = 20;
   // Observed points per frame for the reported surface errors (a fixed
   // subset, not the training samples).
   int num_evaluation_points = 1000;
@@ -173,9 +184,27 @@ struct JointFitResult : JointFitState {
   bool interrupted = false;
 };
 
+// The frames round `round` works on, ascending: all of them when
+// frames_per_round is 0 or at least num_frames; otherwise frames_per_round
+// of them, one from each of frames_per_round consecutive stretches of the
+// sequence (as equal as the division allows), at the stretch's position
+// `round` modulo its length.
+std::vector<int> RoundFrames(int num_frames, int frames_per_round, int round);
+
+// What a round works on, before its steps run.
+struct JointFitRound {
+  int round = 0;
+  std::vector<int> frames;  // RoundFrames.
+  // Samples of the round's terms over its frames (on-surface, normal,
+  // off-surface, Eikonal): what every evaluation of its objective evaluates.
+  int num_samples = 0;
+};
+
 // What the caller hears of a running fit; each may be empty. All are called
 // from the calling thread.
 struct JointFitCallbacks {
+  // When a round's samples are drawn, before its steps.
+  std::function<void(const JointFitRound&)> round_started;
   // After every solver iteration.
   std::function<void(const JointFitIteration&)> progress;
   // After every completed round, with the state the next round starts from

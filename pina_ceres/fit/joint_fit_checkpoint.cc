@@ -75,6 +75,7 @@ std::vector<std::pair<std::string, std::string>> CheckpointedOptions(
       {"optimize_poses", std::to_string(options.optimize_poses)},
       {"optimize_networks", std::to_string(options.optimize_networks)},
       {"pose_step_normals", std::to_string(options.pose_step_normals)},
+      {"frames_per_round", std::to_string(options.frames_per_round)},
       {"num_evaluation_points", std::to_string(options.num_evaluation_points)},
       {"seed", std::to_string(options.seed)},
   };

@@ -3,13 +3,16 @@
 // untouched, the network step makes a body-pretrained avatar grow into a
 // thicker subject with the poses untouched, a fit continued from the state
 // after a round is the fit that ran through (bit for bit), a stop request
-// ends the fit after the running step, and bad input is reported.
+// ends the fit after the running step, a long sequence is worked on in
+// batches whose cost does not grow with its length, and bad input is
+// reported.
 #include "pina_ceres/fit/joint_fit.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
+#include <set>
 
 #include "pina_ceres/fit/fit_test_util.h"
 #include "pina_ceres/util/error.h"
@@ -222,6 +225,107 @@ TEST(JointFit, AStopDuringTheNetworkStepEndsTheFitAfterThatStep) {
   for (const FrameSurfaceError& error : stopped.final_errors) {
     EXPECT_TRUE(std::isfinite(error.mean_abs_sdf));
   }
+}
+
+TEST(JointFit, RoundFramesTakeOneFrameOfEveryStretchAndVisitEveryFrame) {
+  for (const auto& [num_frames, batch_size] :
+       std::vector<std::pair<int, int>>{{300, 20}, {103, 20}, {21, 20}}) {
+    const int cycle = (num_frames + batch_size - 1) / batch_size;
+    std::set<int> visited;
+    for (int round = 0; round < cycle; ++round) {
+      const std::vector<int> batch = RoundFrames(num_frames, batch_size, round);
+      ASSERT_EQ(static_cast<int>(batch.size()), batch_size);
+      for (int s = 0; s < batch_size; ++s) {
+        // Frame batch[s] lies in stretch s.
+        EXPECT_GE(batch[s], s * num_frames / batch_size) << num_frames;
+        EXPECT_LT(batch[s], (s + 1) * num_frames / batch_size) << num_frames;
+        visited.insert(batch[s]);
+      }
+    }
+    EXPECT_EQ(static_cast<int>(visited.size()), num_frames) << num_frames;
+  }
+  // A sequence no longer than the batch, or batch 0: every frame.
+  EXPECT_EQ(RoundFrames(5, 20, 7), (std::vector<int>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(RoundFrames(5, 0, 3), (std::vector<int>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(RoundFrames(5, 5, 3), (std::vector<int>{0, 1, 2, 3, 4}));
+}
+
+// The frames of the walk, `num_frames` of them cycling through its poses.
+PoseSequence CyclingPoses(int num_frames) {
+  const PoseSequence walk = TruePoses();
+  PoseSequence poses;
+  for (int f = 0; f < num_frames; ++f) {
+    poses.poses.push_back(walk.poses[f % walk.num_frames()]);
+    poses.translations.push_back(walk.translations[f % walk.num_frames()]);
+  }
+  return poses;
+}
+
+TEST(JointFit, ARoundEvaluatesAsManySamplesForALongSequenceAsForAShortOne) {
+  // Samples drawn per round, without running the steps (what each step's
+  // evaluations then go through).
+  const auto round_samples = [](int num_frames, int frames_per_round) {
+    const PoseSequence poses = CyclingPoses(num_frames);
+    const std::vector<FitObservation> frames = Observations(poses, 0.0);
+    JointFitOptions options = TinyRoundOptions();
+    options.frames_per_round = frames_per_round;
+    options.optimize_poses = false;
+    options.optimize_networks = false;
+    std::vector<JointFitRound> rounds;
+    JointFitCallbacks callbacks;
+    callbacks.round_started = [&](const JointFitRound& round) {
+      rounds.push_back(round);
+    };
+    FitAvatarToFrames(
+        Body(), PretrainedAvatar(), frames, poses, options, callbacks);
+    EXPECT_EQ(rounds.size(), 2u);
+    return rounds;
+  };
+  const JointFitOptions options = TinyRoundOptions();
+  const int per_frame = options.surface_points + options.normal_points +
+                        options.off_surface_points + options.eikonal_points;
+  const std::vector<JointFitRound> short_run = round_samples(4, 2);
+  const std::vector<JointFitRound> long_run = round_samples(12, 2);
+  for (int r = 0; r < 2; ++r) {
+    EXPECT_EQ(short_run[r].round, r);
+    EXPECT_EQ(short_run[r].frames, RoundFrames(4, 2, r));
+    EXPECT_EQ(long_run[r].frames, RoundFrames(12, 2, r));
+    EXPECT_EQ(short_run[r].num_samples, 2 * per_frame);
+    EXPECT_EQ(long_run[r].num_samples, short_run[r].num_samples);
+  }
+  // Without batches the count grows with the frames.
+  EXPECT_EQ(round_samples(12, 0)[0].num_samples, 12 * per_frame);
+}
+
+TEST(JointFit, ABatchedRoundMovesOnlyItsFramesPoses) {
+  PoseSequence truth = CyclingPoses(4);
+  const std::vector<FitObservation> frames = Observations(truth, 0.0);
+  // Every frame's pose off the truth, so that the pose step moves it.
+  PoseSequence initial = truth;
+  for (int f = 0; f < initial.num_frames(); ++f) {
+    initial.translations[f].x() += 0.02;
+  }
+  JointFitOptions options = TinyRoundOptions();
+  options.frames_per_round = 2;
+  options.max_rounds = 1;
+  options.optimize_networks = false;
+  const JointFitResult result =
+      FitAvatarToFrames(Body(), PretrainedAvatar(), frames, initial, options);
+  const std::vector<int> batch = RoundFrames(4, 2, 0);
+  ASSERT_EQ(batch, (std::vector<int>{0, 2}));
+  for (int f = 0; f < 4; ++f) {
+    const bool in_batch = f == 0 || f == 2;
+    const double moved =
+        (result.poses.translations[f] - initial.translations[f]).norm();
+    if (in_batch) {
+      EXPECT_GT(moved, 1e-4) << f;
+    } else {
+      EXPECT_EQ(result.poses.poses[f], initial.poses[f]) << f;
+      EXPECT_EQ(result.poses.translations[f], initial.translations[f]) << f;
+    }
+  }
+  // The final errors cover every frame, not just the batch.
+  EXPECT_EQ(result.final_errors.size(), 4u);
 }
 
 TEST(JointFit, BadInputIsReported) {
