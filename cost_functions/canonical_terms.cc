@@ -132,4 +132,48 @@ bool SkinningWeightTerm::Run(double const* const* parameters,
   return r.allFinite();
 }
 
+SkinningSmoothnessTerm::SkinningSmoothnessTerm(const SkinningNetwork* network,
+                                               Eigen::Matrix3Xd points,
+                                               Eigen::Matrix3Xd offsets,
+                                               double weight)
+    : CanonicalTerm(network, std::move(points), weight),
+      offsets_(std::move(offsets)) {
+  CHECK_EQ(offsets_.cols(), points_.cols());
+}
+
+bool SkinningSmoothnessTerm::Run(double const* const* parameters,
+                                 const SampleRange& range) const {
+  const int count = range.count();
+  const int num_bones = network_->num_bones();
+  // [x_s | x_s + delta_s] in one pass.
+  Eigen::MatrixXd points(3, 2 * count);
+  points.leftCols(count) = points_.middleCols(range.begin, count);
+  points.rightCols(count) =
+      points.leftCols(count) + offsets_.middleCols(range.begin, count);
+  SkinningNetwork::Workspace workspace;
+  Eigen::MatrixXd weights;
+  network_->Weights(parameters[0],
+                    points,
+                    &weights,
+                    range.takes_gradient() ? &workspace : nullptr);
+  Eigen::Map<Eigen::MatrixXd> r(range.residuals, num_bones, count);
+  r = weight_ * (weights.leftCols(count) - weights.rightCols(count));
+  std::vector<double> storage;
+  const double* residual_weights =
+      GradientWeights(range, static_cast<size_t>(num_bones) * count, &storage);
+  if (residual_weights == nullptr) return r.allFinite();
+  Eigen::MatrixXd weight_gradient(num_bones, 2 * count);
+  weight_gradient.leftCols(count) =
+      weight_ *
+      Eigen::Map<const Eigen::MatrixXd>(residual_weights, num_bones, count);
+  weight_gradient.rightCols(count) = -weight_gradient.leftCols(count);
+  network_->Backward(parameters[0],
+                     workspace,
+                     weight_gradient,
+                     Eigen::MatrixXd(),
+                     range.gradients[0],
+                     nullptr);
+  return r.allFinite();
+}
+
 }  // namespace pina

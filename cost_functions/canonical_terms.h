@@ -1,9 +1,10 @@
 // Loss terms in canonical space, on the shape and skinning networks' weights:
-// the Eikonal regulariser of PINA (eq. 11) and the stage-1 pretraining targets
+// the Eikonal regulariser of PINA (eq. 11), the stage-1 pretraining targets
 // of the proxy body (its signed distance, its skinning weights at its vertices,
-// one-hot weights at its joints). Each is a ResidualTerm (residual_term.h) over
-// one parameter block, the network's weights; samples are fixed canonical
-// points.
+// one-hot weights at its joints) and stage 2's skinning regularisers (target
+// weights off the body, spatial smoothness). Each is a ResidualTerm
+// (residual_term.h) over one parameter block, the network's weights; samples
+// are fixed canonical points.
 #ifndef PINA_CERES_COST_FUNCTIONS_CANONICAL_TERMS_H_
 #define PINA_CERES_COST_FUNCTIONS_CANONICAL_TERMS_H_
 
@@ -112,6 +113,29 @@ class SkinningWeightTerm
   bool Run(double const* const* parameters, const SampleRange& range) const;
 
   Eigen::MatrixXd target_weights_;
+};
+
+// r_s = weight (w(x_s) - w(x_s + delta_s)) (num_bones residuals per sample):
+// spatial smoothness of the skinning weights, a finite difference of the
+// field along fixed random offsets delta_s (cost ~ weight^2 |delta^T grad
+// w|^2 / 2 for small offsets; unlike a penalty on grad w itself it needs no
+// second derivatives of the network). One network pass over both point sets.
+class SkinningSmoothnessTerm
+    : public CanonicalTerm<SkinningSmoothnessTerm, SkinningNetwork> {
+ public:
+  // points, offsets: 3 x N.
+  SkinningSmoothnessTerm(const SkinningNetwork* network,
+                         Eigen::Matrix3Xd points,
+                         Eigen::Matrix3Xd offsets,
+                         double weight);
+
+  int residuals_per_sample() const override { return network_->num_bones(); }
+
+ private:
+  friend class FusedResidualTerm<SkinningSmoothnessTerm>;
+  bool Run(double const* const* parameters, const SampleRange& range) const;
+
+  Eigen::Matrix3Xd offsets_;
 };
 
 }  // namespace pina

@@ -76,12 +76,16 @@ TEST(EikonalTerm, JacobianMatchesCentralDifferences) {
   ExpectSampleJacobiansMatch(term, &parameters);
 }
 
-TEST(SkinningWeightTerm, JacobianMatchesCentralDifferences) {
+SkinningNetworkOptions SmallSkinningOptions() {
   SkinningNetworkOptions options;
   options.hidden_widths = {8, 8};
   options.softplus_beta = 5.0;
   options.logit_scale = 2.0;
-  const SkinningNetwork network(options);
+  return options;
+}
+
+TEST(SkinningWeightTerm, JacobianMatchesCentralDifferences) {
+  const SkinningNetwork network(SmallSkinningOptions());
   std::vector<double> parameters =
       RandomParameters(network.num_parameters(), 7);
   const Eigen::Matrix3Xd points = RandomPoints(4, 8);
@@ -89,6 +93,42 @@ TEST(SkinningWeightTerm, JacobianMatchesCentralDifferences) {
   for (int i = 0; i < 4; ++i) targets(3 * i, i) = 1.0;
   const SkinningWeightTerm term(&network, points, targets, 10.0);
   ExpectSampleJacobiansMatch(term, &parameters);
+}
+
+TEST(SkinningSmoothnessTerm, JacobianMatchesCentralDifferences) {
+  const SkinningNetwork network(SmallSkinningOptions());
+  std::vector<double> parameters =
+      RandomParameters(network.num_parameters(), 12);
+  const Eigen::Matrix3Xd offsets = 0.05 * RandomPoints(4, 14);
+  const SkinningSmoothnessTerm term(
+      &network, RandomPoints(4, 13), offsets, 3.0);
+  ExpectSampleJacobiansMatch(term, &parameters);
+}
+
+// r = weight (w(x) - w(x + delta)): zero (but for rounding) without an
+// offset, and the difference of two SkinningWeightTerm residuals otherwise.
+TEST(SkinningSmoothnessTerm, IsTheWeightDifference) {
+  const SkinningNetwork network(SmallSkinningOptions());
+  const std::vector<double> parameters =
+      RandomParameters(network.num_parameters(), 15);
+  const double* blocks[] = {parameters.data()};
+  const Eigen::Matrix3Xd points = RandomPoints(3, 16);
+  const Eigen::Matrix3Xd offsets = 0.1 * RandomPoints(3, 17);
+  const int size = 3 * network.num_bones();
+  const Eigen::MatrixXd zero_targets =
+      Eigen::MatrixXd::Zero(network.num_bones(), 3);
+  Eigen::VectorXd at_points(size), at_offset(size), difference(size);
+  ASSERT_TRUE(SkinningWeightTerm(&network, points, zero_targets, 1.0)
+                  .Evaluate(blocks, 0, 3, at_points.data(), nullptr, nullptr));
+  ASSERT_TRUE(SkinningWeightTerm(&network, points + offsets, zero_targets, 1.0)
+                  .Evaluate(blocks, 0, 3, at_offset.data(), nullptr, nullptr));
+  ASSERT_TRUE(SkinningSmoothnessTerm(&network, points, offsets, 2.0)
+                  .Evaluate(blocks, 0, 3, difference.data(), nullptr, nullptr));
+  EXPECT_LT((difference - 2.0 * (at_points - at_offset)).norm(), 1e-14);
+  ASSERT_TRUE(SkinningSmoothnessTerm(
+                  &network, points, Eigen::Matrix3Xd::Zero(3, 3), 2.0)
+                  .Evaluate(blocks, 0, 3, difference.data(), nullptr, nullptr));
+  EXPECT_LT(difference.norm(), 1e-14);
 }
 
 // Batched evaluation of a range equals evaluating the samples one by one, for

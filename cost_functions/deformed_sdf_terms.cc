@@ -353,6 +353,16 @@ void CheckDeformedAvatarModel(const DeformedAvatarModel& model) {
   CHECK_GE(model.newton_steps, 0);
 }
 
+Eigen::Matrix3Xd CanonicalCorrespondences(const DeformedAvatarModel& model,
+                                          double const* const* parameters,
+                                          const Eigen::Matrix3Xd& points) {
+  CheckDeformedAvatarModel(model);
+  const Frame frame = MakeFrame(model, parameters, false);
+  const NetworkSkinningField field(*model.skinning, parameters[kSkinningBlock]);
+  return FindRoots(model, parameters[kShapeBlock], field, frame, points)
+      .canonical;
+}
+
 DeformedSdfTerm::DeformedSdfTerm(const DeformedAvatarModel& model,
                                  Eigen::Matrix3Xd points,
                                  Eigen::VectorXd targets,

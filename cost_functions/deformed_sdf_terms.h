@@ -72,6 +72,15 @@ struct DeformedAvatarModel {
 // has one weight per joint (programmer errors).
 void CheckDeformedAvatarModel(const DeformedAvatarModel& model);
 
+// The canonical correspondences the terms use for `points` (3 x N deformed)
+// at `parameters` (the four blocks above): the minimum-SDF root of each point
+// that has a valid one, refined, in the points' order (3 x M, M <= N). For
+// samples in canonical space that follow the observations (stage 2's
+// skinning prior at the observed clothing).
+Eigen::Matrix3Xd CanonicalCorrespondences(const DeformedAvatarModel& model,
+                                          double const* const* parameters,
+                                          const Eigen::Matrix3Xd& points);
+
 // What the three terms share: the model, the deformed points, the weight, the
 // four parameter blocks and the root counter.
 template <typename Derived>

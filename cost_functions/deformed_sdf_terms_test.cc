@@ -406,6 +406,21 @@ TEST_F(DeformedSdfTermsTest, BatchedRangesMatchSingleSamples) {
   ExpectBatchedMatchesSingle(normal, blocks);
 }
 
+// The canonical correspondences of deformed points made by skinning canonical
+// points forward are those points (every point has its root there; the
+// skinning here is near-rigid, so no other root has a smaller SDF); a point
+// without a root is left out.
+TEST_F(DeformedSdfTermsTest, CanonicalCorrespondencesAreTheRoots) {
+  Eigen::Matrix3Xd points(3, 6);
+  points.leftCols(5) = DeformedPoints(5, 23);
+  points.col(5) = Eigen::Vector3d(30.0, 30.0, 30.0);  // No root.
+  const std::vector<double*> blocks = Blocks();
+  const Eigen::Matrix3Xd roots =
+      CanonicalCorrespondences(model_, blocks.data(), points);
+  ASSERT_EQ(roots.cols(), 5);
+  EXPECT_LT((roots - canonical_).cwiseAbs().maxCoeff(), 1e-9);
+}
+
 // The batched pose/translation Jacobian rows (what tracking a pose asks for)
 // equal the generic per-sample rows from unit-weight VJPs, including a sample
 // without a root (all-zero rows).
