@@ -78,6 +78,14 @@ DEFINE_int32(network_iterations,
 DEFINE_int32(pose_iterations,
              pina::JointFitOptions().pose_iterations,
              "Levenberg-Marquardt iterations of the poses per round.");
+DEFINE_double(skinning_prior_weight,
+              pina::SkinningPriorOptions().weight,
+              "Weight of the skinning network's prior towards the body's "
+              "skinning weights diffused into the canonical volume (clothing "
+              "off the body follows the body parts around it); 0: off.");
+DEFINE_double(skinning_smoothness_weight,
+              pina::SkinningPriorOptions().smoothness_weight,
+              "Weight of the spatial smoothness of the skinning weights.");
 DEFINE_bool(optimize_poses,
             true,
             "Refine the poses (PINA); off: the initial poses are kept.");
@@ -264,6 +272,9 @@ int Run() {
   fit_options.network_iterations = FLAGS_network_iterations;
   fit_options.pose_iterations = FLAGS_pose_iterations;
   fit_options.optimize_poses = FLAGS_optimize_poses;
+  fit_options.skinning_prior.weight = FLAGS_skinning_prior_weight;
+  fit_options.skinning_prior.smoothness_weight =
+      FLAGS_skinning_smoothness_weight;
   fit_options.time_limit_seconds = FLAGS_time_limit;
   fit_options.seed = FLAGS_seed;
   LOG(INFO) << "stage 2 (joint fit of shape, skinning and "

@@ -21,6 +21,7 @@
 #include "cost_functions/pose_residuals.h"
 #include "cost_functions/residual_term_cost_function.h"
 #include "pina_ceres/deform/canonical_skeleton.h"
+#include "pina_ceres/deform/diffused_skinning.h"
 #include "pina_ceres/deform/network_skinning_field.h"
 #include "pina_ceres/fit/avatar_mesh.h"
 #include "pina_ceres/fit/pretrain.h"
@@ -279,6 +280,50 @@ FrameTerms MakeFrameTerms(const AvatarContext& context,
   return terms;
 }
 
+// The canonical samples of the skinning prior for one round: uniform points
+// of the canonical search box, then the canonical correspondences of the
+// first root_points surface samples of every frame at the current weights
+// and poses.
+Eigen::Matrix3Xd SkinningPriorPoints(
+    const AvatarContext& context,
+    const std::vector<FrameTerms>& terms,
+    const std::vector<double>& shape_weights,
+    const std::vector<double>& skinning_weights,
+    const std::vector<PoseVector>& poses,
+    const std::vector<Eigen::Vector3d>& translations,
+    const SkinningPriorOptions& options,
+    std::mt19937_64* random) {
+  const Eigen::AlignedBox3d& box = context.model.search.canonical_box;
+  std::vector<Eigen::Matrix3Xd> parts;
+  Eigen::Matrix3Xd uniform(3, options.box_points);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int i = 0; i < options.box_points; ++i) {
+    const Eigen::Vector3d t(unit(*random), unit(*random), unit(*random));
+    uniform.col(i) = box.min() + t.cwiseProduct(box.sizes());
+  }
+  parts.push_back(std::move(uniform));
+  for (size_t f = 0; f < terms.size() && options.root_points > 0; ++f) {
+    const Eigen::Matrix3Xd& observed = terms[f].surface->points();
+    const int count =
+        std::min(options.root_points, static_cast<int>(observed.cols()));
+    const double* parameters[] = {shape_weights.data(),
+                                  skinning_weights.data(),
+                                  poses[f].data(),
+                                  translations[f].data()};
+    parts.push_back(CanonicalCorrespondences(
+        context.model, parameters, observed.leftCols(count)));
+  }
+  int total = 0;
+  for (const Eigen::Matrix3Xd& part : parts) total += part.cols();
+  Eigen::Matrix3Xd points(3, total);
+  int offset = 0;
+  for (const Eigen::Matrix3Xd& part : parts) {
+    points.middleCols(offset, part.cols()) = part;
+    offset += part.cols();
+  }
+  return points;
+}
+
 // Appends a row per solver iteration.
 class RecordingCallback : public ceres::IterationCallback {
  public:
@@ -458,6 +503,13 @@ JointFitResult FitAvatarToFrames(
                      ": points and normals differ in number");
   }
   CHECK_GT(options.surface_points, 0);
+  const SkinningPriorOptions& prior_options = options.skinning_prior;
+  PINA_INPUT_CHECK(
+      prior_options.weight >= 0.0 && prior_options.smoothness_weight >= 0.0 &&
+          prior_options.smoothness_sigma > 0.0 &&
+          prior_options.box_points >= 0 && prior_options.root_points >= 0,
+      "skinning prior: weights >= 0, smoothness sigma > 0 and "
+      "sample counts >= 0 expected");
 
   JointFitResult result;
   result.avatar = initial;
@@ -487,6 +539,18 @@ JointFitResult FitAvatarToFrames(
                            options.off_surface_min_observation_distance);
   }
   std::mt19937_64 random(options.seed);
+  // The skinning prior's field (once) and its own samples' stream (the other
+  // terms draw the same samples with or without it).
+  std::unique_ptr<SkinningWeightGrid> diffused_skinning;
+  if (options.optimize_networks && prior_options.enabled()) {
+    DiffusedSkinningStats stats;
+    diffused_skinning =
+        std::make_unique<SkinningWeightGrid>(DiffuseBodySkinningWeights(
+            context.poser, context.skeleton, prior_options.diffused, &stats));
+    VLOG(1) << "diffused skinning: " << stats.dims.transpose() << " nodes, "
+            << stats.seconds << " s";
+  }
+  std::mt19937_64 prior_random(options.seed + 104729);
 
   for (int round = 0; round < options.max_rounds; ++round) {
     if (SecondsSince(start) >= options.time_limit_seconds) break;
@@ -605,6 +669,27 @@ JointFitResult FitAvatarToFrames(
         if (t.eikonal) {
           objective.AddTerm(
               "eikonal", t.eikonal.get(), {0}, t.eikonal_loss.get());
+        }
+      }
+      SkinningPriorTerms prior;
+      if (diffused_skinning != nullptr) {
+        const Eigen::Matrix3Xd prior_points =
+            SkinningPriorPoints(context,
+                                terms,
+                                shape_weights,
+                                skinning_weights,
+                                poses,
+                                translations,
+                                prior_options,
+                                &prior_random);
+        if (prior_points.cols() > 0) {
+          prior = MakeSkinningPriorTerms(&context.skinning,
+                                         *diffused_skinning,
+                                         prior_points,
+                                         num_frames,
+                                         prior_options,
+                                         &prior_random);
+          prior.AddTo(&objective, 1);
         }
       }
       std::vector<double> parameters(objective.NumParameters());

@@ -11,6 +11,9 @@
 //                                   body and from the observations (eq. 10)
 //   lambda_eik (|grad f_sdf(x_c)| - 1)^2   canonical body points jittered by
 //                                   eikonal_sigma, conditioned on p_i (eq. 11)
+//   lambda_skin |w(x_c) - w_diffused(x_c)|^2  the skinning prior for clothing
+//                                   off the body (fit/skinning_prior.h; not in
+//                                   the paper)
 // plus two weak pose terms that the paper leaves implicit: a prior towards
 // the initial poses (unseen directions, e.g. a limb's twist, would drift) and
 // temporal smoothness between consecutive frames (cost_functions/
@@ -47,6 +50,7 @@
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/fit/avatar.h"
 #include "pina_ceres/fit/pretrain.h"
+#include "pina_ceres/fit/skinning_prior.h"
 
 namespace pina {
 
@@ -102,6 +106,9 @@ struct JointFitOptions {
   double initial_pose_translation_weight = 1.0;
   double temporal_rotation_weight = 0.02;
   double temporal_translation_weight = 0.1;
+  // The skinning network's prior towards the body's diffused weights (and
+  // optional smoothness), in the network step; off when both weights are 0.
+  SkinningPriorOptions skinning_prior;
   // Schedule.
   int max_rounds = 1000;
   double time_limit_seconds = 300.0;  // Whole call, sampling included.

@@ -8,8 +8,7 @@
 
 #include <random>
 
-#include "pina_ceres/body/default_body.h"
-#include "pina_ceres/fit/pretrain.h"
+#include "pina_ceres/fit/fit_test_avatar.h"
 #include "pina_ceres/geometry/surface_sampling.h"
 #include "pina_ceres/util/error.h"
 
@@ -18,30 +17,8 @@ namespace {
 
 constexpr int kNumFrames = 3;
 
-const BodyModel& Body() {
-  static const BodyModel* body = new BodyModel(MakeDefaultBody());
-  return *body;
-}
-
-// A small avatar pretrained on the default body (a few seconds).
-const Avatar& PretrainedAvatar() {
-  static const Avatar* avatar = [] {
-    Avatar initial;
-    initial.shape_options.hidden_widths = {32, 32, 32};
-    initial.shape_options.skip_layers = {};
-    initial.shape_options.num_frequencies = 4;
-    initial.skinning_options.hidden_widths = {32, 32};
-    PretrainOptions options;
-    options.num_near_surface_points = 1500;
-    options.num_uniform_points = 500;
-    options.num_skinning_points = 1000;
-    options.num_evaluation_points = 500;
-    options.max_iterations = 400;
-    options.time_limit_seconds = 8.0;
-    return new Avatar(PretrainAvatar(Body(), initial, options).avatar);
-  }();
-  return *avatar;
-}
+using fit_test::Body;
+using fit_test::PretrainedAvatar;
 
 PoseSequence TruePoses() {
   PoseSequence poses = MakeProceduralMotion("walk", 12);
