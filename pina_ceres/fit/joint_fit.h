@@ -13,7 +13,7 @@
 //                                   eikonal_sigma, conditioned on p_i (eq. 11)
 //   lambda_skin |w(x_c) - w_diffused(x_c)|^2  the skinning prior for clothing
 //                                   off the body (fit/skinning_prior.h; not in
-//                                   the paper)
+//                                   the paper; off by default)
 // plus two weak pose terms that the paper leaves implicit: a prior towards
 // the initial poses (unseen directions, e.g. a limb's twist, would drift) and
 // temporal smoothness between consecutive frames (cost_functions/
@@ -107,7 +107,8 @@ struct JointFitOptions {
   double temporal_rotation_weight = 0.02;
   double temporal_translation_weight = 0.1;
   // The skinning network's prior towards the body's diffused weights (and
-  // optional smoothness), in the network step; off when both weights are 0.
+  // optional smoothness), in the network step; off when both weights are 0
+  // (the default).
   SkinningPriorOptions skinning_prior;
   // Schedule.
   int max_rounds = 1000;

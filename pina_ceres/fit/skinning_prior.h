@@ -33,8 +33,11 @@ struct SkinningPriorOptions {
   // lambda_skin and lambda_smooth above; both costs count once per frame
   // (they are multiplied by the number of frames) so that they weigh against
   // the per-frame data terms alike for any sequence length. 0 turns a term
-  // off. Measured: BENCHMARKS.md, "Stage 2: skinning prior".
-  double weight = 0.1;
+  // off. Off by default: on the skirt scenario (BENCHMARKS.md, "Stage 2:
+  // skinning prior") 0.03, 0.1 and 1 gave no better figures than 0 and left
+  // the hand's blob where it was (the touched skirt's correspondences lie at
+  // the canonical hand, where the diffused weights are the hand's too).
+  double weight = 0.0;
   double smoothness_weight = 0.0;
   double smoothness_sigma = 0.02;  // Metres.
   // Canonical samples per round: uniform in the canonical search box, and the

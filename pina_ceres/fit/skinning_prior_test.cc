@@ -277,7 +277,8 @@ double HandWeightAtRoots(const Avatar& avatar,
 // skirt points the hand touches are the failure: their canonical
 // correspondences lie at the canonical hand, where the network's and the
 // diffused weights are the hand's, so they follow the hand with or without
-// the prior; the mean arm weight at those roots is logged.)
+// the prior: mean arm weight at those roots 0.78-0.86 without it, 0.90 with
+// 0.1, 0.80-1.0 with 1 (on 1 or 2 threads); it is logged.)
 TEST(SkinningPrior, SkirtHemKeepsThePelvisAndThighWeightsWhenAHandTouchesIt) {
   const PoseSequence poses = TouchingPoses();
   // The hand touches the skirt in frame 0 (and 1, the same pose but for the
@@ -294,7 +295,7 @@ TEST(SkinningPrior, SkirtHemKeepsThePelvisAndThighWeightsWhenAHandTouchesIt) {
   options.optimize_poses = false;
   options.max_rounds = 1;
   options.network_iterations = 20;
-  ASSERT_GT(options.skinning_prior.weight, 0.0);  // On by default.
+  options.skinning_prior.weight = 0.1;
   const JointFitResult result =
       FitAvatarToFrames(Body(), PretrainedAvatar(), frames, poses, options);
   const HemWeights hem = MeasureHem(result.avatar);
