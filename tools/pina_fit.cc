@@ -94,6 +94,14 @@ DEFINE_int32(network_iterations,
 DEFINE_int32(pose_iterations,
              pina::JointFitOptions().pose_iterations,
              "Levenberg-Marquardt iterations of the poses per round.");
+DEFINE_double(skinning_prior_weight,
+              pina::SkinningPriorOptions().weight,
+              "Weight of the skinning network's prior towards the body's "
+              "skinning weights diffused into the canonical volume (clothing "
+              "off the body follows the body parts around it); 0: off.");
+DEFINE_double(skinning_smoothness_weight,
+              pina::SkinningPriorOptions().smoothness_weight,
+              "Weight of the spatial smoothness of the skinning weights.");
 DEFINE_int32(frames_per_round,
              pina::JointFitOptions().frames_per_round,
              "Frames each stage-2 round works on (0: all): a longer sequence "
@@ -194,6 +202,8 @@ JointFitOptions FitOptionsFromFlags() {
   options.network_iterations = FLAGS_network_iterations;
   options.pose_iterations = FLAGS_pose_iterations;
   options.frames_per_round = FLAGS_frames_per_round;
+  options.skinning_prior.weight = FLAGS_skinning_prior_weight;
+  options.skinning_prior.smoothness_weight = FLAGS_skinning_smoothness_weight;
   options.optimize_poses = FLAGS_optimize_poses;
   options.time_limit_seconds = FLAGS_time_limit;
   options.max_rounds = FLAGS_max_rounds;

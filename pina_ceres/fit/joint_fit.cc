@@ -21,6 +21,7 @@
 #include "cost_functions/pose_residuals.h"
 #include "cost_functions/residual_term_cost_function.h"
 #include "pina_ceres/deform/canonical_skeleton.h"
+#include "pina_ceres/deform/diffused_skinning.h"
 #include "pina_ceres/deform/network_skinning_field.h"
 #include "pina_ceres/fit/avatar_mesh.h"
 #include "pina_ceres/fit/pretrain.h"
@@ -291,6 +292,48 @@ FrameTerms MakeFrameTerms(const AvatarContext& context,
   return terms;
 }
 
+// The canonical samples of the skinning prior for one round: uniform points
+// of the canonical search box, then the canonical correspondences of the
+// first root_points surface samples of every frame of the round (`terms[k]`
+// is frame batch[k]'s) at the current weights and poses.
+Eigen::Matrix3Xd SkinningPriorPoints(const AvatarContext& context,
+                                     const std::vector<int>& batch,
+                                     const std::vector<FrameTerms>& terms,
+                                     const JointFitState& state,
+                                     const SkinningPriorOptions& options,
+                                     std::mt19937_64* random) {
+  const Eigen::AlignedBox3d& box = context.model.search.canonical_box;
+  std::vector<Eigen::Matrix3Xd> parts;
+  Eigen::Matrix3Xd uniform(3, options.box_points);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int i = 0; i < options.box_points; ++i) {
+    const Eigen::Vector3d t(unit(*random), unit(*random), unit(*random));
+    uniform.col(i) = box.min() + t.cwiseProduct(box.sizes());
+  }
+  parts.push_back(std::move(uniform));
+  for (size_t k = 0; k < terms.size() && options.root_points > 0; ++k) {
+    const int f = batch[k];
+    const Eigen::Matrix3Xd& observed = terms[k].surface->points();
+    const int count =
+        std::min(options.root_points, static_cast<int>(observed.cols()));
+    const double* parameters[] = {state.avatar.shape_parameters.data(),
+                                  state.avatar.skinning_parameters.data(),
+                                  state.poses.poses[f].data(),
+                                  state.poses.translations[f].data()};
+    parts.push_back(CanonicalCorrespondences(
+        context.model, parameters, observed.leftCols(count)));
+  }
+  int total = 0;
+  for (const Eigen::Matrix3Xd& part : parts) total += part.cols();
+  Eigen::Matrix3Xd points(3, total);
+  int offset = 0;
+  for (const Eigen::Matrix3Xd& part : parts) {
+    points.middleCols(offset, part.cols()) = part;
+    offset += part.cols();
+  }
+  return points;
+}
+
 // Appends a row per solver iteration, tells the caller, and ends the solve
 // after the iteration in which a stop was requested.
 class RecordingCallback : public ceres::IterationCallback {
@@ -476,6 +519,12 @@ void CheckFitInputs(const std::vector<FitObservation>& frames,
                      ": points and normals differ in number");
   }
   CHECK_GT(options.surface_points, 0);
+  const SkinningPriorOptions& prior = options.skinning_prior;
+  PINA_INPUT_CHECK(prior.weight >= 0.0 && prior.smoothness_weight >= 0.0 &&
+                       prior.smoothness_sigma > 0.0 && prior.box_points >= 0 &&
+                       prior.root_points >= 0,
+                   "skinning prior: weights >= 0, smoothness sigma > 0 and "
+                   "sample counts >= 0 expected");
 }
 
 // The same held-out points before and after.
@@ -612,6 +661,7 @@ void PoseStep(const std::vector<int>& batch,
 void NetworkStep(const AvatarContext& context,
                  const std::vector<int>& batch,
                  const std::vector<FrameTerms>& terms,
+                 const SkinningPriorTerms& prior,
                  const JointFitOptions& options,
                  double time_left,
                  RecordingCallback* callback,
@@ -643,6 +693,7 @@ void NetworkStep(const AvatarContext& context,
       objective.AddTerm("eikonal", t.eikonal.get(), {0}, t.eikonal_loss.get());
     }
   }
+  prior.AddTo(&objective, 1);
   std::vector<double> parameters(objective.NumParameters());
   std::copy(shape_weights.begin(), shape_weights.end(), parameters.begin());
   std::copy(skinning_weights.begin(),
@@ -700,6 +751,18 @@ JointFitResult RunRounds(const AvatarContext& context,
   for (const FitObservation& frame : frames) {
     occupancy.emplace_back(frame.points,
                            options.off_surface_min_observation_distance);
+  }
+  // The skinning prior's field, solved once per call (deterministic, so a
+  // resumed fit solves the same one).
+  const SkinningPriorOptions& prior_options = options.skinning_prior;
+  std::unique_ptr<SkinningWeightGrid> diffused_skinning;
+  if (options.optimize_networks && prior_options.enabled()) {
+    DiffusedSkinningStats stats;
+    diffused_skinning =
+        std::make_unique<SkinningWeightGrid>(DiffuseBodySkinningWeights(
+            context.poser, context.skeleton, prior_options.diffused, &stats));
+    VLOG(1) << "diffused skinning: " << stats.dims.transpose() << " nodes, "
+            << stats.seconds << " s";
   }
 
   bool interrupted = false;
@@ -759,9 +822,33 @@ JointFitResult RunRounds(const AvatarContext& context,
         seconds() < options.time_limit_seconds) {
       interrupted = stop_requested() ||
                     run_step("networks", [&](double time_left, auto* callback) {
+                      // The prior's samples: their own stream per round
+                      // (the other terms draw the same with or without it).
+                      SkinningPriorTerms prior;
+                      if (diffused_skinning != nullptr) {
+                        std::mt19937_64 prior_random =
+                            SampleGenerator(options.seed + 104729, round, 0);
+                        const Eigen::Matrix3Xd prior_points =
+                            SkinningPriorPoints(context,
+                                                batch.frames,
+                                                terms,
+                                                state,
+                                                prior_options,
+                                                &prior_random);
+                        if (prior_points.cols() > 0) {
+                          prior = MakeSkinningPriorTerms(
+                              &context.skinning,
+                              *diffused_skinning,
+                              prior_points,
+                              static_cast<double>(batch.frames.size()),
+                              prior_options,
+                              &prior_random);
+                        }
+                      }
                       NetworkStep(context,
                                   batch.frames,
                                   terms,
+                                  prior,
                                   options,
                                   time_left,
                                   callback,

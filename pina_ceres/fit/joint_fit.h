@@ -11,6 +11,9 @@
 //                                   body and from the observations (eq. 10)
 //   lambda_eik (|grad f_sdf(x_c)| - 1)^2   canonical body points jittered by
 //                                   eikonal_sigma, conditioned on p_i (eq. 11)
+//   lambda_skin |w(x_c) - w_diffused(x_c)|^2  the skinning prior for clothing
+//                                   off the body (fit/skinning_prior.h; not in
+//                                   the paper; off by default)
 // plus two weak pose terms that the paper leaves implicit: a prior towards
 // the initial poses (unseen directions, e.g. a limb's twist, would drift) and
 // temporal smoothness between consecutive frames (cost_functions/
@@ -62,6 +65,7 @@
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/fit/avatar.h"
 #include "pina_ceres/fit/pretrain.h"
+#include "pina_ceres/fit/skinning_prior.h"
 
 namespace pina {
 
@@ -117,6 +121,11 @@ struct JointFitOptions {
   double initial_pose_translation_weight = 1.0;
   double temporal_rotation_weight = 0.02;
   double temporal_translation_weight = 0.1;
+  // The skinning network's prior towards the body's diffused weights (and
+  // optional smoothness), in the network step; off when both weights are 0
+  // (the default). Per round its samples come from a generator seeded by
+  // (seed, round) alone, as the frames' do.
+  SkinningPriorOptions skinning_prior;
   // Schedule. A checkpoint records every option but these two
   // (fit/joint_fit_checkpoint.cc: an option added here that changes the
   // rounds belongs in its list too), so a resumed fit may run longer.
