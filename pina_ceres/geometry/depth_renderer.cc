@@ -8,6 +8,7 @@
 
 #include <glog/logging.h>
 
+#include "pina_ceres/geometry/triangle.h"
 #include "pina_ceres/util/parallel.h"
 
 namespace pina {
@@ -186,6 +187,45 @@ Image<uint8_t> DepthMask(const DepthRender& render) {
   Image<uint8_t> mask(render.width, render.height);
   for (size_t i = 0; i < render.face.size(); ++i) mask.pixels[i] = render.face[i] >= 0 ? 255 : 0;
   return mask;
+}
+
+Image<uint8_t> RenderVertexColors(const DepthRender& render,
+                                  const TriangleMesh& mesh,
+                                  const CameraIntrinsics& camera,
+                                  const Eigen::Isometry3d& cam_from_world,
+                                  const Eigen::Vector3f& background) {
+  CHECK_EQ(mesh.vertex_colors.size(), mesh.vertices.size())
+      << "RenderVertexColors needs one colour per vertex";
+  CHECK(render.width == camera.width && render.height == camera.height);
+  const auto to_byte = [](float value) {
+    return static_cast<uint8_t>(
+        std::lround(255.0f * std::clamp(value, 0.0f, 1.0f)));
+  };
+  Image<uint8_t> image(render.width, render.height, 3);
+  ParallelFor(0, render.height, [&](int64_t y) {
+    for (int x = 0; x < render.width; ++x) {
+      const int face = render.face_at(x, static_cast<int>(y));
+      Eigen::Vector3f color = background;
+      if (face >= 0) {
+        const Eigen::Vector3i& corners = mesh.faces[face];
+        const Eigen::Vector3d point = camera.BackProject(
+            x, static_cast<double>(y), render.depth_at(x, y));
+        const Eigen::Vector3d weights =
+            BarycentricCoordinates(point,
+                                   cam_from_world * mesh.vertices[corners[0]],
+                                   cam_from_world * mesh.vertices[corners[1]],
+                                   cam_from_world * mesh.vertices[corners[2]]);
+        color = Eigen::Vector3f::Zero();
+        for (int c = 0; c < 3; ++c) {
+          color +=
+              static_cast<float>(weights[c]) * mesh.vertex_colors[corners[c]];
+        }
+      }
+      for (int c = 0; c < 3; ++c)
+        image.at(x, static_cast<int>(y), c) = to_byte(color[c]);
+    }
+  });
+  return image;
 }
 
 }  // namespace pina

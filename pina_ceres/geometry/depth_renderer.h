@@ -1,5 +1,6 @@
 // Z-buffer rasterisation of a TriangleMesh into a depth image (synthetic depth frames,
-// visibility, and depth-based tests of the fitting code).
+// visibility, and depth-based tests of the fitting code), and the colour image of a
+// render from the mesh's vertex colours (synthetic colour frames, coloured avatars).
 #ifndef PINA_CERES_GEOMETRY_DEPTH_RENDERER_H_
 #define PINA_CERES_GEOMETRY_DEPTH_RENDERER_H_
 
@@ -49,6 +50,18 @@ DepthRender RenderDepth(const TriangleMesh& mesh,
 Image<uint16_t> DepthToImage(const DepthRender& render, double depth_scale = 0.001);
 // 255 where a triangle is hit, 0 elsewhere.
 Image<uint8_t> DepthMask(const DepthRender& render);
+
+// 8-bit RGB image of `render` (made by RenderDepth from `mesh`, `camera` and
+// `cam_from_world`): at every hit pixel the mesh's vertex_colors ([0, 1],
+// written as round(255 c)) interpolated with the barycentric coordinates of the
+// visible point (perspective correct: the point is the pixel's ray at the
+// rendered depth), pure colour without shading; `background` where no triangle
+// is hit. CHECK-fails unless the mesh has one colour per vertex.
+Image<uint8_t> RenderVertexColors(const DepthRender& render,
+                                  const TriangleMesh& mesh,
+                                  const CameraIntrinsics& camera,
+                                  const Eigen::Isometry3d& cam_from_world,
+                                  const Eigen::Vector3f& background);
 
 }  // namespace pina
 
