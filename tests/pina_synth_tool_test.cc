@@ -107,6 +107,9 @@ TEST(SynthTool, WritesTheSequenceLayoutWithGroundTruth) {
   const std::vector<std::string> frames = {"000000.png", "000001.png"};
   EXPECT_EQ(FileNames(JoinPath(out, "depth"), ".png"), frames);
   EXPECT_EQ(FileNames(JoinPath(out, "mask"), ".png"), frames);
+  EXPECT_EQ(FileNames(JoinPath(out, "color"), ".png"), frames);
+  EXPECT_EQ(FileNames(JoinPath(out, "gt/test_color"), ".png"),
+            std::vector<std::string>({"000000.png"}));
   for (const char* name : {"intrinsics.json",
                            "gt_poses.npz",
                            "init_poses.npz",
@@ -129,6 +132,13 @@ TEST(SynthTool, WritesTheSequenceLayoutWithGroundTruth) {
     EXPECT_EQ(mask_header.bit_depth, 8) << name;
     EXPECT_EQ(mask_header.width, kWidth) << name;
     EXPECT_EQ(mask_header.height, kHeight) << name;
+    // Colour: 8-bit RGB (colour type 2), aligned with the depth.
+    const PngHeader color_header =
+        ReadPngHeader(JoinPath(out, "color/" + name));
+    EXPECT_EQ(color_header.bit_depth, 8) << name;
+    EXPECT_EQ(color_header.color_type, 2) << name;
+    EXPECT_EQ(color_header.width, kWidth) << name;
+    EXPECT_EQ(color_header.height, kHeight) << name;
 
     const Image<uint16_t> depth = ReadDepthPng(depth_path);
     const Image<uint8_t> mask = ReadMaskPng(JoinPath(out, "mask/" + name));
@@ -171,10 +181,12 @@ TEST(SynthTool, WritesTheSequenceLayoutWithGroundTruth) {
   EXPECT_EQ(flags["mask_dir"], "mask");
   EXPECT_EQ(flags["intrinsics"], "intrinsics.json");
   EXPECT_EQ(flags["init_poses"], "init_poses.npz");
+  EXPECT_EQ(flags["color_dir"], "color");
   ASSERT_FALSE(flags["depth_scale"].empty());
   SequenceOptions options;
   options.depth_dir = JoinPath(out, flags["depth_dir"]);
   options.mask_dir = JoinPath(out, flags["mask_dir"]);
+  options.color_dir = JoinPath(out, flags["color_dir"]);
   options.intrinsics_path = JoinPath(out, flags["intrinsics"]);
   options.init_poses_path = JoinPath(out, flags["init_poses"]);
   options.depth.depth_scale = std::stod(flags["depth_scale"]);

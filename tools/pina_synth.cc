@@ -86,6 +86,15 @@ DEFINE_bool(write_gt_joints,
             false,
             "Write gt/joints_in_view.npz (per frame and joint: in view of the "
             "camera, world position) also with --write_gt_meshes=false.");
+DEFINE_bool(color,
+            true,
+            "Write colour images of the subject's known albedo (color/, and "
+            "gt/test_color/ for --test_motion; aligned with the depth) and "
+            "--color_dir in seq.flags.");
+DEFINE_double(color_noise,
+              0.01,
+              "Gaussian noise of the colour images (standard deviation, 1 = "
+              "255 grey levels).");
 DEFINE_string(empty_frames,
               "",
               "Comma-separated frame indices rendered without the person "
@@ -260,6 +269,8 @@ int Run() {
   options.subject.seed = FLAGS_seed;
   options.write_gt_meshes = FLAGS_write_gt_meshes;
   options.write_gt_joints = FLAGS_write_gt_joints;
+  options.write_color = FLAGS_color;
+  options.color_noise = FLAGS_color_noise;
   const double focal_length = FLAGS_focal_length > 0
                                   ? FLAGS_focal_length
                                   : 504.0 * FLAGS_image_width / 640.0;

@@ -11,6 +11,7 @@
 #include "pina_ceres/geometry/triangle_mesh.h"
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/io/npz.h"
+#include "pina_ceres/synth/subject_albedo.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
 #include "pina_ceres/util/parallel.h"
@@ -52,6 +53,9 @@ void CheckSyntheticSequenceOptions(const SyntheticSequenceOptions& options) {
   if (!from_file) MakeProceduralMotion(options.motion, 1);
   PINA_INPUT_CHECK(options.noise.depth_scale > 0,
                    "depth_scale must be positive");
+  PINA_INPUT_CHECK(options.color_noise >= 0,
+                   "colour noise must not be negative, got ",
+                   options.color_noise);
   PINA_INPUT_CHECK(options.num_test_frames >= 0,
                    "num_test_frames must not be negative");
   if (!options.test_motion.empty()) {
@@ -116,6 +120,39 @@ void WriteSequence(const ClothedSubject& subject,
                    const SyntheticSequenceOptions& options,
                    const std::string& output_dir,
                    const BodyModel* body_to_write);
+
+// Writes the colour image of `mesh` (posed, vertex colours set; null: nobody
+// in view) with the options' background and noise (its own stream per seed).
+void WriteColorFrame(const std::string& path,
+                     const TriangleMesh* mesh,
+                     const SyntheticSequenceOptions& options,
+                     const Eigen::Isometry3d& cam_from_world,
+                     uint64_t seed) {
+  Image<uint8_t> image;
+  if (mesh != nullptr) {
+    image =
+        RenderVertexColors(RenderDepth(*mesh, options.camera, cam_from_world),
+                           *mesh,
+                           options.camera,
+                           cam_from_world,
+                           options.color_background);
+  } else {
+    image = Image<uint8_t>(options.camera.width, options.camera.height, 3);
+    for (size_t i = 0; i < image.pixels.size(); ++i) {
+      image.pixels[i] = static_cast<uint8_t>(
+          std::lround(255.0f * options.color_background[i % 3]));
+    }
+  }
+  if (options.color_noise > 0) {
+    std::mt19937_64 random(seed);
+    std::normal_distribution<double> noise(0.0, 255.0 * options.color_noise);
+    for (uint8_t& value : image.pixels) {
+      value = static_cast<uint8_t>(
+          std::clamp(std::lround(value + noise(random)), 0L, 255L));
+    }
+  }
+  WritePng(path, image);
+}
 
 }  // namespace
 
@@ -313,8 +350,28 @@ void WriteSequence(const ClothedSubject& subject,
   const std::string depth_dir = JoinPath(output_dir, "depth");
   const std::string mask_dir = JoinPath(output_dir, "mask");
   const std::string gt_dir = JoinPath(output_dir, "gt");
+  const std::string color_dir = JoinPath(output_dir, "color");
   CreateDirectories(depth_dir);
   CreateDirectories(mask_dir);
+  std::vector<Eigen::Vector3f> albedo;
+  if (options.write_color) {
+    CreateDirectories(color_dir);
+    albedo = SubjectAlbedo(subject);
+  }
+  // Colour images have their own noise streams, apart from the depth's.
+  const auto color_seed = [&](int64_t frame, bool test) {
+    return options.seed * 7919ull + 2 * static_cast<uint64_t>(frame) + test;
+  };
+  const auto write_color =
+      [&](const std::string& path, const TriangleMesh* posed, uint64_t seed) {
+        if (posed == nullptr) {
+          WriteColorFrame(path, nullptr, options, cam_from_world, seed);
+          return;
+        }
+        TriangleMesh colored = *posed;
+        colored.vertex_colors = albedo;
+        WriteColorFrame(path, &colored, options, cam_from_world, seed);
+      };
   if (options.write_gt_meshes) {
     CreateDirectories(JoinPath(gt_dir, "train"));
     if (has_test) CreateDirectories(JoinPath(gt_dir, "test"));
@@ -337,6 +394,11 @@ void WriteSequence(const ClothedSubject& subject,
         WriteMesh(JoinPath(gt_dir, "train/" + FrameFileName(frame, ".ply")),
                   mesh);
       }
+      if (options.write_color) {
+        write_color(JoinPath(color_dir, FrameFileName(frame, ".png")),
+                    nullptr,
+                    color_seed(frame, false));
+      }
       return;
     }
     const DepthRender render =
@@ -355,12 +417,28 @@ void WriteSequence(const ClothedSubject& subject,
       WriteMesh(JoinPath(gt_dir, "train/" + FrameFileName(frame, ".ply")),
                 mesh);
     }
+    if (options.write_color) {
+      write_color(JoinPath(color_dir, FrameFileName(frame, ".png")),
+                  &mesh,
+                  color_seed(frame, false));
+    }
   });
-  if (has_test && options.write_gt_meshes) {
+  const bool test_color = has_test && options.write_color;
+  if (test_color) CreateDirectories(JoinPath(gt_dir, "test_color"));
+  if (has_test && (options.write_gt_meshes || test_color)) {
     ParallelFor(0, test_poses.num_frames(), [&](int64_t frame) {
-      WriteMesh(JoinPath(gt_dir, "test/" + FrameFileName(frame, ".ply")),
-                subject.PosedMesh(test_poses.poses[frame],
-                                  test_poses.translations[frame]));
+      const TriangleMesh mesh = subject.PosedMesh(
+          test_poses.poses[frame], test_poses.translations[frame]);
+      if (options.write_gt_meshes) {
+        WriteMesh(JoinPath(gt_dir, "test/" + FrameFileName(frame, ".ply")),
+                  mesh);
+      }
+      if (test_color) {
+        write_color(
+            JoinPath(gt_dir, "test_color/" + FrameFileName(frame, ".png")),
+            &mesh,
+            color_seed(frame, true));
+      }
     });
   }
   if (has_test) {
@@ -415,6 +493,7 @@ void WriteSequence(const ClothedSubject& subject,
           "\n",
           "--min_depth=0.3\n--max_depth=6\n",
           "--init_poses=init_poses.npz\n",
+          options.write_color ? "--color_dir=color\n" : "",
           CamFromWorldFlag(options)));
   LOG(INFO) << "wrote " << num_frames << " frames to " << output_dir;
 }

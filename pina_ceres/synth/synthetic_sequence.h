@@ -6,6 +6,10 @@
 // Output folder layout (every tool reads it through seq.flags):
 //   depth/NNNNNN.png   16-bit depth, depth_scale metres per unit
 //   mask/NNNNNN.png    8-bit person mask (255 = person)
+//   color/NNNNNN.png   with write_color: 8-bit RGB colour image aligned with
+//                      the depth (same camera and size): the subject's known
+//                      albedo (synth/subject_albedo.h), unshaded, on a plain
+//                      background, without the depth sensor's artefacts
 //   intrinsics.json    {"width", "height", "fx", "fy", "cx", "cy"}
 //   init_poses.npz     noisy initial poses (poses (N,72), trans (N,3), betas)
 //   gt_poses.npz       the true poses, same layout
@@ -24,8 +28,10 @@
 //                      (SMPL layout, WriteBodyModel). The true body is then
 //                      this model with gt_poses.npz's betas, not the input
 //                      model: compute true joints (e.g. for MPJPE) from it.
+//   gt/test_color/NNNNNN.png  with write_color and a test motion: the colour
+//                      images of the unseen motion's frames (same camera)
 //   seq.flags          --depth_dir, --mask_dir, --intrinsics, --depth_scale,
-//                      --init_poses, ...
+//                      --init_poses, (--color_dir), ...
 #ifndef PINA_CERES_SYNTH_SYNTHETIC_SEQUENCE_H_
 #define PINA_CERES_SYNTH_SYNTHETIC_SEQUENCE_H_
 
@@ -108,6 +114,14 @@ struct SyntheticSequenceOptions {
   // Write gt/joints_in_view.npz even without the meshes (it always comes with
   // them).
   bool write_gt_joints = false;
+  // Colour images (color/, and gt/test_color/ for the test motion) of the
+  // subject's albedo, and --color_dir in seq.flags.
+  bool write_color = false;
+  // Gaussian noise added to every colour channel (standard deviation in
+  // [0, 1] units, i.e. 255 * color_noise grey levels), per frame seeded.
+  double color_noise = 0.0;
+  // What the colour camera sees behind the person.
+  Eigen::Vector3f color_background = Eigen::Vector3f(0.42f, 0.45f, 0.40f);
   // Frames (indices into the sequence) rendered without the person: all-zero
   // depth and mask, as if the person had left the view. Their poses, initial
   // poses and ground-truth meshes are written as for any frame.

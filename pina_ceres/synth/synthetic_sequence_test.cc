@@ -15,6 +15,7 @@
 #include "pina_ceres/geometry/mesh_distance.h"
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/io/npz.h"
+#include "pina_ceres/synth/subject_albedo.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
 #include "tests/test_util.h"
@@ -309,6 +310,82 @@ TEST(SyntheticSequence, CloseCameraSeesTheUpperBodyOnly) {
 }
 
 // A tiny naked sequence: fast to write.
+// The albedo has every colour of its design on the skirt subject (the pattern
+// has detail: stripes, a print, tartan, skin, hair, shoes).
+TEST(SyntheticSequence, SubjectAlbedoHasTheDesignsColours) {
+  ClothedSubjectOptions subject_options = ClothedSubjectPreset("skirt");
+  subject_options.voxel_size = 0.02;
+  const ClothedSubject subject(Body(), Eigen::VectorXd(), subject_options);
+  const std::vector<Eigen::Vector3f> albedo = SubjectAlbedo(subject);
+  ASSERT_EQ(static_cast<int>(albedo.size()),
+            subject.canonical_mesh().num_vertices());
+  // Navy and white stripes, the print's yellow, tartan red, hair, skin.
+  const std::vector<Eigen::Vector3f> palette = {{0.12f, 0.17f, 0.45f},
+                                                {0.93f, 0.92f, 0.88f},
+                                                {0.96f, 0.80f, 0.15f},
+                                                {0.66f, 0.10f, 0.12f},
+                                                {0.87f, 0.67f, 0.55f}};
+  for (const Eigen::Vector3f& color : palette) {
+    int count = 0;
+    for (const Eigen::Vector3f& a : albedo) count += (a - color).norm() < 1e-6;
+    EXPECT_GT(count, 20) << color.transpose();
+  }
+  int hair = 0;
+  for (const Eigen::Vector3f& a : albedo) {
+    hair += a.x() < 0.25f && a.x() > 0.19f && a.z() < 0.08f;
+  }
+  EXPECT_GT(hair, 20);
+}
+
+// Colour images: aligned with the depth (same size), the background outside
+// the person, several albedo colours on it; seq.flags names the folder, and
+// the unseen motion's frames have colour images too.
+TEST(SyntheticSequence, WritesColourImagesOfTheAlbedo) {
+  SyntheticSequenceOptions options = SmallClothedOptions();
+  options.write_color = true;
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(Body(), options, dir);
+  EXPECT_TRUE(
+      std::filesystem::exists(JoinPath(dir, "gt/test_color/000001.png")));
+  SequenceOptions sequence_options;
+  sequence_options.depth_dir = JoinPath(dir, "depth");
+  sequence_options.color_dir = JoinPath(dir, "color");
+  sequence_options.intrinsics_path = JoinPath(dir, "intrinsics.json");
+  const Sequence sequence = OpenSequence(sequence_options);
+  ASSERT_EQ(sequence.frames.size(), 2u);
+  EXPECT_EQ(sequence.frames[1].color_path, JoinPath(dir, "color/000001.png"));
+  EXPECT_NE(
+      ReadFileToString(JoinPath(dir, "seq.flags")).find("--color_dir=color\n"),
+      std::string::npos);
+
+  const Image<uint8_t> color =
+      ReadColorImage(JoinPath(dir, "color/000001.png"));
+  const Image<uint8_t> mask = ReadMaskPng(JoinPath(dir, "mask/000001.png"));
+  ASSERT_EQ(color.width, options.camera.width);
+  ASSERT_EQ(color.height, options.camera.height);
+  int background = 0, outside = 0, inside = 0, navy = 0, red = 0, skin = 0;
+  for (int y = 0; y < color.height; ++y) {
+    for (int x = 0; x < color.width; ++x) {
+      const Eigen::Vector3f rgb(
+          color.at(x, y, 0), color.at(x, y, 1), color.at(x, y, 2));
+      if (mask.at(x, y) == 0) {
+        ++outside;
+        background += (rgb - 255.0f * options.color_background).norm() < 1.0f;
+        continue;
+      }
+      ++inside;
+      navy += (rgb - 255.0f * Eigen::Vector3f(0.12f, 0.17f, 0.45f)).norm() < 3;
+      red += (rgb - 255.0f * Eigen::Vector3f(0.66f, 0.10f, 0.12f)).norm() < 3;
+      skin += (rgb - 255.0f * Eigen::Vector3f(0.87f, 0.67f, 0.55f)).norm() < 3;
+    }
+  }
+  EXPECT_GT(inside, 1000);
+  EXPECT_GT(background, 0.99 * outside);
+  EXPECT_GT(navy, 0.03 * inside);
+  EXPECT_GT(red, 0.03 * inside);
+  EXPECT_GT(skin, 0.03 * inside);
+}
+
 SyntheticSequenceOptions TinyNakedOptions() {
   SyntheticSequenceOptions options;
   options.num_frames = 3;
