@@ -463,5 +463,47 @@ TEST(DepthRenderer, DepthImageRangeAndNearPlane) {
       clipped.face.begin(), clipped.face.end(), [](int f) { return f < 0; }));
 }
 
+// Vertex colours that are an affine function of the position are interpolated
+// exactly by barycentric weights, so every pixel shows that function of its
+// visible point (to the 8-bit rounding); missed pixels show the background.
+TEST(DepthRenderer, VertexColorsInterpolateAtTheVisiblePoint) {
+  const CameraIntrinsics camera = TestCamera();
+  const Eigen::Isometry3d cam_from_world =
+      Pose(Eigen::AngleAxisd(0.5, Eigen::Vector3d(0.3, 1, 0.2).normalized())
+               .toRotationMatrix(),
+           Eigen::Vector3d(0.05, -0.1, 2.0));
+  TriangleMesh sphere = MakeIcosphere(Eigen::Vector3d::Zero(), 0.5, 3);
+  const auto color_at = [](const Eigen::Vector3d& p) {
+    return Eigen::Vector3f(
+        0.5 + 0.8 * p.x(), 0.5 + 0.6 * p.y(), 0.3 + 0.5 * p.z());
+  };
+  for (const Eigen::Vector3d& vertex : sphere.vertices) {
+    sphere.vertex_colors.push_back(color_at(vertex));
+  }
+  const DepthRender render = RenderDepth(sphere, camera, cam_from_world);
+  const Eigen::Vector3f background(0.1f, 0.2f, 0.3f);
+  const Image<uint8_t> image =
+      RenderVertexColors(render, sphere, camera, cam_from_world, background);
+  ASSERT_EQ(image.channels, 3);
+  ASSERT_EQ(image.width, camera.width);
+  const Eigen::Isometry3d world_from_cam = cam_from_world.inverse();
+  int hits = 0;
+  for (int v = 0; v < camera.height; ++v) {
+    for (int u = 0; u < camera.width; ++u) {
+      Eigen::Vector3f expected = background;
+      if (render.face_at(u, v) >= 0) {
+        ++hits;
+        expected = color_at(world_from_cam *
+                            camera.BackProject(u, v, render.depth_at(u, v)));
+      }
+      for (int c = 0; c < 3; ++c) {
+        ASSERT_NEAR(image.at(u, v, c), 255.0f * expected[c], 0.51f)
+            << u << " " << v << " " << c;
+      }
+    }
+  }
+  EXPECT_GT(hits, 1000);
+}
+
 }  // namespace
 }  // namespace pina
