@@ -4,4 +4,4 @@ pina_add_module(fit
   DEPS pina_ceres_cost_functions pina_ceres_field Ceres::ceres
   PRIVATE_DEPS ${OpenCV_LIBS} TinyGLTF::TinyGLTF
   PRIVATE_INCLUDES ${OpenCV_INCLUDE_DIRS}
-  TEST_DEPS TinyGLTF::TinyGLTF)
+  TEST_DEPS TinyGLTF::TinyGLTF pina_ceres_synth pina_ceres_eval)
