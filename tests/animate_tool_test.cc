@@ -1,7 +1,7 @@
 // pina_animate end to end on a tiny avatar (small networks, sphere-initialised
 // shape, untrained skinning): two frames of an unseen procedural motion and of
-// a pose-sequence file, and bad inputs that must fail with one line on stderr
-// and no output.
+// a pose-sequence file, the colour of an avatar that has one, and bad inputs
+// that must fail with one line on stderr and no output.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -60,6 +60,39 @@ TEST(AnimateTool, WritesOneMeshPerFrameOfAProceduralMotion) {
           kSmallMise);
   ASSERT_EQ(result.exit_status, 0) << result.err;
   ExpectTwoMeshes(JoinPath(root, "out"));
+}
+
+// An avatar with colour gives coloured meshes (red and blue from its colour
+// mesh) and a coloured preview; one without gives uncoloured meshes.
+TEST(AnimateTool, AnAvatarWithColourGivesColouredMeshes) {
+  const std::string root = MakeTestDir();
+  WriteTinyAvatar(JoinPath(root, "colored.avatar"), /*colored=*/true);
+  const ToolRun result = RunAnimate(
+      root,
+      std::string("--avatar=colored.avatar --motion=squat --num_frames=2 "
+                  "--output_dir=out") +
+          kSmallMise);
+  ASSERT_EQ(result.exit_status, 0) << result.err;
+  ExpectTwoMeshes(JoinPath(root, "out"));
+  const TriangleMesh mesh = ReadMesh(JoinPath(root, "out/meshes/000001.ply"));
+  ASSERT_EQ(mesh.vertex_colors.size(), mesh.vertices.size());
+  int red = 0, blue = 0;
+  for (const Eigen::Vector3f& color : mesh.vertex_colors) {
+    red += color.x() > 0.8f && color.z() < 0.2f;
+    blue += color.z() > 0.8f && color.x() < 0.2f;
+  }
+  EXPECT_GT(red, mesh.num_vertices() / 4);
+  EXPECT_GT(blue, mesh.num_vertices() / 4);
+
+  WriteTinyAvatar(JoinPath(root, "plain.avatar"));
+  ASSERT_EQ(RunAnimate(root,
+                       std::string("--avatar=plain.avatar --motion=squat "
+                                   "--num_frames=1 --output_dir=plain") +
+                           kSmallMise)
+                .exit_status,
+            0);
+  EXPECT_TRUE(ReadMesh(JoinPath(root, "plain/meshes/000000.ply"))
+                  .vertex_colors.empty());
 }
 
 TEST(AnimateTool, WritesOneMeshPerFrameOfAPoseSequence) {

@@ -10,13 +10,15 @@
 // NAME is a procedural motion of pina_ceres/body/motion.h (the unseen test
 // motions are squat, arm_raise, reach, twist); a .npz is a pose sequence
 // (poses (N, 72), trans (N, 3)); its betas are ignored, the avatar keeps its
-// own shape. Writes OUT/meshes/NNNNNN.ply, one per frame,
-// and OUT/pina_animate.log.
+// own shape. Writes OUT/meshes/NNNNNN.ply, one per frame, OUT/preview.png
+// and OUT/pina_animate.log; an avatar with colour (pina_fit with colour
+// images) gives coloured meshes and preview.
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
 #include <algorithm>
 #include <chrono>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -25,6 +27,7 @@
 #include "pina_ceres/data/sequence_flags.h"  // --body_model.
 #include "pina_ceres/deform/canonical_skeleton.h"
 #include "pina_ceres/fit/avatar.h"
+#include "pina_ceres/fit/avatar_color.h"
 #include "pina_ceres/fit/avatar_mesh.h"
 #include "pina_ceres/geometry/mesh_io.h"
 #include "pina_ceres/geometry/mesh_preview.h"
@@ -90,10 +93,17 @@ int Run() {
   const Eigen::AlignedBox3d box = CanonicalAvatarBox(avatar, body);
   // Without pose conditioning the canonical shape is the same in every
   // frame: extract it once.
+  // An avatar with colour colours every extracted mesh from its coloured
+  // canonical mesh (closest point in canonical space).
+  std::unique_ptr<CanonicalColorField> color_field;
+  if (avatar.has_color()) {
+    color_field = std::make_unique<CanonicalColorField>(avatar.color_mesh);
+  }
   TriangleMesh fixed_canonical;
   if (!avatar.shape_options.pose_conditioning) {
     fixed_canonical =
         CanonicalAvatarMesh(avatar, avatar.canonical_pose, box, mise);
+    if (color_field != nullptr) color_field->ColorMesh(&fixed_canonical);
   }
   // Up to five evenly spaced frames go into preview.png.
   const int preview_step = std::max(1, (num_frames + 4) / 5);
@@ -101,10 +111,13 @@ int Run() {
   const auto start = std::chrono::steady_clock::now();
   for (int frame = 0; frame < num_frames; ++frame) {
     const PoseVector& pose = motion.poses[frame];
-    const TriangleMesh canonical =
-        avatar.shape_options.pose_conditioning
-            ? CanonicalAvatarMesh(avatar, pose, box, mise)
-            : fixed_canonical;
+    TriangleMesh canonical;
+    if (avatar.shape_options.pose_conditioning) {
+      canonical = CanonicalAvatarMesh(avatar, pose, box, mise);
+      if (color_field != nullptr) color_field->ColorMesh(&canonical);
+    } else {
+      canonical = fixed_canonical;
+    }
     PINA_INPUT_CHECK(canonical.num_faces() > 0,
                      avatar_path,
                      ": the shape network has no surface in the canonical box "

@@ -18,16 +18,23 @@
 // loss curves over time), OUT/preview.png (the canonical avatar and four posed
 // frames), OUT/frame_errors.csv
 // (mean |SDF| of each frame's observed points before and after, millimetres)
-// and OUT/pina_fit.log. Every input is read and checked before anything is
+// and OUT/pina_fit.log. With colour images (--color_dir, registered by
+// --color_intrinsics and --depth_to_color when not aligned with the depth)
+// the avatar's colour is fused from the fitted frames after stage 2
+// (fit/avatar_color.h): fitted.avatar then holds it, and canonical.ply,
+// meshes/ and preview.png are coloured; without them every output is what it
+// was before colour. Every input is read and checked before anything is
 // written.
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 #include <malloc.h>
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -38,12 +45,14 @@
 #include "pina_ceres/data/sequence_flags.h"
 #include "pina_ceres/deform/canonical_skeleton.h"
 #include "pina_ceres/fit/avatar.h"
+#include "pina_ceres/fit/avatar_color.h"
 #include "pina_ceres/fit/avatar_mesh.h"
 #include "pina_ceres/fit/joint_fit.h"
 #include "pina_ceres/fit/pretrain.h"
 #include "pina_ceres/geometry/mesh_preview.h"
 #include "pina_ceres/geometry/triangle_mesh.h"
 #include "pina_ceres/init/sequence_init.h"
+#include "pina_ceres/io/image_io.h"
 #include "pina_ceres/io/loss_plot.h"
 #include "pina_ceres/synth/synthetic_sequence.h"
 #include "pina_ceres/util/error.h"
@@ -101,6 +110,48 @@ DEFINE_uint64(seed, 1, "Random seed.");
 namespace pina {
 namespace {
 
+// Every selected frame's colour image, decoded and checked against the colour
+// camera (an InputError names a bad file); empty without a colour folder.
+std::vector<Image<uint8_t>> ReadColorImages(const Sequence& sequence) {
+  std::vector<Image<uint8_t>> images;
+  if (sequence.options.color_dir.empty()) return images;
+  images.resize(sequence.frames.size());
+  std::vector<std::string> errors(sequence.frames.size());
+  ParallelFor(0, static_cast<int64_t>(images.size()), [&](int64_t f) {
+    const std::string& path = sequence.frames[f].color_path;
+    try {
+      images[f] = ReadColorImage(path);
+      CheckColorImageSize(sequence, path, images[f].width, images[f].height);
+    } catch (const InputError& error) {
+      errors[f] = error.what();
+    }
+  });
+  for (const std::string& error : errors) {
+    if (!error.empty()) throw InputError(error);
+  }
+  return images;
+}
+
+// The colour frames of the fitted frames: the colour image with the depth
+// and mask it is checked against.
+std::vector<ColorFrame> MakeColorFrames(
+    const Sequence& sequence,
+    const std::vector<int>& fitted_frames,
+    std::vector<Image<uint8_t>>* color_images,
+    const Eigen::Isometry3d& cam_from_world) {
+  std::vector<ColorFrame> frames(fitted_frames.size());
+  ParallelFor(0, static_cast<int64_t>(frames.size()), [&](int64_t k) {
+    const SequenceFrame& source = sequence.frames[fitted_frames[k]];
+    ColorFrame& frame = frames[k];
+    frame.color = std::move((*color_images)[fitted_frames[k]]);
+    frame.depth = ReadDepthPng(source.depth_path);
+    frame.depth_scale = sequence.options.depth.depth_scale;
+    if (!source.mask_path.empty()) frame.mask = ReadMaskPng(source.mask_path);
+    frame.cam_from_world = cam_from_world;
+  });
+  return frames;
+}
+
 int Run() {
   const SequenceOptions options = SequenceOptionsFromFlags();
   PINA_INPUT_CHECK(!options.output_dir.empty(),
@@ -115,6 +166,7 @@ int Run() {
   // Validated before the fit, used for the outputs after it.
   const MiseOptions mise = MiseOptionsFromFlags();
   const Sequence sequence = OpenSequence(options);
+  std::vector<Image<uint8_t>> color_images = ReadColorImages(sequence);
   Eigen::Isometry3d cam_from_world =
       SyntheticCamFromWorld(SyntheticSequenceOptions());
   CamFromWorldFromFlags(&cam_from_world);
@@ -297,8 +349,43 @@ int Run() {
   const CanonicalSkeleton skeleton(BodyPoser(body, result.avatar.betas),
                                    result.avatar.canonical_pose);
   const Eigen::AlignedBox3d box = CanonicalAvatarBox(result.avatar, body);
-  std::vector<TriangleMesh> preview = {CanonicalAvatarMesh(
-      result.avatar, result.avatar.canonical_pose, box, mise)};
+  Avatar avatar = result.avatar;
+  std::vector<TriangleMesh> preview = {
+      CanonicalAvatarMesh(avatar, avatar.canonical_pose, box, mise)};
+  std::unique_ptr<CanonicalColorField> color_field;
+  double color_seconds = 0;  // What colour adds: fusion and colouring meshes.
+  const auto seconds_since = [](std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                         start)
+        .count();
+  };
+  if (!color_images.empty()) {
+    // Colour, fused on the canonical mesh from the fitted frames.
+    const auto start = std::chrono::steady_clock::now();
+    const std::vector<ColorFrame> color_frames =
+        MakeColorFrames(sequence, fitted_frames, &color_images, cam_from_world);
+    ColorRegistration registration;
+    registration.depth_camera = sequence.camera;
+    registration.color_camera = sequence.color_camera;
+    registration.color_from_depth = options.color_from_depth;
+    const ColorFusionResult fused = FuseAvatarColors(avatar,
+                                                     skeleton,
+                                                     preview[0],
+                                                     result.poses.poses,
+                                                     result.poses.translations,
+                                                     color_frames,
+                                                     registration);
+    preview[0].vertex_colors = fused.colors;
+    avatar.color_mesh = preview[0];
+    avatar.color_mesh.vertex_normals.clear();
+    color_field = std::make_unique<CanonicalColorField>(avatar.color_mesh);
+    color_seconds = seconds_since(start);
+    LOG(INFO) << "colour: fused from " << color_frames.size() << " frames in "
+              << color_seconds << " s; " << fused.num_unseen << " of "
+              << preview[0].num_vertices()
+              << " canonical vertices unseen (coloured from their "
+                 "neighbours)";
+  }
   WriteMesh(JoinPath(options.output_dir, "canonical.ply"), preview[0]);
   const int num_fitted = static_cast<int>(fitted_frames.size());
   const int preview_step = std::max(1, (num_fitted + 3) / 4);
@@ -308,18 +395,24 @@ int Run() {
     const bool write = FLAGS_mesh_every > 0 && k % FLAGS_mesh_every == 0;
     if (!write && k % preview_step != 0) continue;
     const PoseVector& pose = result.poses.poses[k];
-    const TriangleMesh posed =
-        SkinCanonicalMesh(result.avatar,
-                          skeleton,
-                          CanonicalAvatarMesh(result.avatar, pose, box, mise),
-                          pose,
-                          result.poses.translations[k]);
+    TriangleMesh canonical = CanonicalAvatarMesh(avatar, pose, box, mise);
+    if (color_field != nullptr) {
+      const auto start = std::chrono::steady_clock::now();
+      color_field->ColorMesh(&canonical);
+      color_seconds += seconds_since(start);
+    }
+    const TriangleMesh posed = SkinCanonicalMesh(
+        avatar, skeleton, canonical, pose, result.poses.translations[k]);
     if (write) {
       const int index = sequence.frames[fitted_frames[k]].index;
       WriteMesh(JoinPath(mesh_dir, FrameFileName(index, ".ply")), posed);
       LOG(INFO) << "mesh " << k + 1 << "/" << num_fitted;
     }
     if (k % preview_step == 0) preview.push_back(posed);
+  }
+  if (color_field != nullptr) {
+    LOG(INFO) << "colour: " << color_seconds
+              << " s in all (fusion and colouring the posed meshes)";
   }
   WriteMeshPreview(JoinPath(options.output_dir, "preview.png"),
                    preview,
@@ -366,7 +459,7 @@ int Run() {
                          use,
                          "mean_abs_sdf",
                          errors);
-  WriteAvatar(JoinPath(options.output_dir, "fitted.avatar"), result.avatar);
+  WriteAvatar(JoinPath(options.output_dir, "fitted.avatar"), avatar);
   LOG(INFO) << "wrote " << JoinPath(options.output_dir, "fitted.avatar")
             << ", poses.npz, canonical.ply and meshes/; "
             << selection.ToString();

@@ -168,6 +168,39 @@ void ValidateIntrinsics(const CameraIntrinsics& camera,
                    camera.height);
 }
 
+void CheckColorImageSize(const Sequence& sequence,
+                         const std::string& path,
+                         int width,
+                         int height) {
+  const CameraIntrinsics& camera = sequence.color_camera;
+  if (width == camera.width && height == camera.height) return;
+  if (sequence.options.color_intrinsics_path.empty()) {
+    throw InputError(StrCat(path,
+                            ": colour image is ",
+                            width,
+                            "x",
+                            height,
+                            " but the depth images are ",
+                            camera.width,
+                            "x",
+                            camera.height,
+                            "; a colour camera that is not aligned with the "
+                            "depth needs --color_intrinsics and "
+                            "--depth_to_color"));
+  }
+  throw InputError(StrCat(path,
+                          ": colour image is ",
+                          width,
+                          "x",
+                          height,
+                          " but --color_intrinsics (",
+                          sequence.options.color_intrinsics_path,
+                          ") says ",
+                          camera.width,
+                          "x",
+                          camera.height));
+}
+
 CameraIntrinsics ReadIntrinsicsJson(const std::string& path) {
   RequireFile(path, "intrinsics file");
   CameraIntrinsics camera;
@@ -329,9 +362,31 @@ Sequence OpenSequence(const SequenceOptions& options) {
                        "camera intrinsics (--fx --fy --cx --cy)");
   }
 
+  // The colour camera.
+  const bool registered =
+      !options.color_intrinsics_path.empty() ||
+      !options.color_from_depth.isApprox(Eigen::Isometry3d::Identity(), 1e-12);
+  if (options.color_dir.empty()) {
+    PINA_INPUT_CHECK(!registered,
+                     "colour registration (--color_intrinsics, "
+                     "--depth_to_color) given without colour images "
+                     "(--color_dir)");
+  } else {
+    sequence.color_camera =
+        options.color_intrinsics_path.empty()
+            ? sequence.camera
+            : ReadIntrinsicsJson(options.color_intrinsics_path);
+  }
+
   // Pixel types and sizes of every selected image, from the PNG headers.
   for (const SequenceFrame& frame : sequence.frames) {
     CheckDepthPngHeader(frame.depth_path, sequence.camera);
+    if (!frame.color_path.empty() &&
+        fs::path(frame.color_path).extension() == ".png") {
+      const PngHeader header = ReadPngHeader(frame.color_path);
+      CheckColorImageSize(
+          sequence, frame.color_path, header.width, header.height);
+    }
     if (!frame.mask_path.empty()) {
       const PngHeader header = ReadPngHeader(frame.mask_path);
       PINA_INPUT_CHECK(header.channels != 0,

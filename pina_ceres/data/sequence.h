@@ -6,6 +6,7 @@
 #define PINA_CERES_DATA_SEQUENCE_H_
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,13 @@ struct SequenceOptions {
   std::string mask_dir;   // Optional: one mask per depth image, same file stem.
   std::string
       color_dir;  // Optional: one colour image per depth image, same file stem.
+  // Registration of the colour images to the depth: the colour camera's
+  // intrinsics (JSON as for intrinsics_path; empty: the colour images are
+  // aligned with the depth, the depth camera's intrinsics and size) and the
+  // transform from the depth camera's frame to the colour camera's (identity:
+  // aligned).
+  std::string color_intrinsics_path;
+  Eigen::Isometry3d color_from_depth = Eigen::Isometry3d::Identity();
   DepthConversion depth;  // Scale and valid range.
   // Intrinsics from a JSON file {"fx","fy","cx","cy","width","height"} when not
   // empty; otherwise `intrinsics`, where width/height 0 means "size of the
@@ -57,6 +65,9 @@ struct SequenceFrame {
 struct Sequence {
   SequenceOptions options;
   CameraIntrinsics camera;
+  // With a colour folder: the colour images' camera (`camera` when they are
+  // aligned with the depth).
+  CameraIntrinsics color_camera;
   int num_depth_images = 0;
   std::vector<SequenceFrame> frames;  // The selected frames.
   PoseSequence
@@ -65,11 +76,21 @@ struct Sequence {
 
 // Lists and validates the sequence: folders exist; masks/colours match the
 // depth images by stem; every selected depth PNG and mask has the right pixel
-// type (PNG header check, no decoding); intrinsics are finite and positive; the
-// frame range is not empty; initial poses have the right shapes, finite values
-// and one row per frame. Throws InputError with a one-line message naming the
-// offending file.
+// type and every colour PNG the colour camera's size (PNG header check, no
+// decoding; JPEGs are checked when read, CheckColorImageSize); colour
+// registration without a colour folder is an error; intrinsics are finite and
+// positive; the frame range is not empty; initial poses have the right shapes,
+// finite values and one row per frame. Throws InputError with a one-line
+// message naming the offending file.
 Sequence OpenSequence(const SequenceOptions& options);
+
+// Throws InputError naming `path` unless a colour image of width x height
+// fits sequence.color_camera (saying which flags register a colour camera
+// that is not aligned with the depth).
+void CheckColorImageSize(const Sequence& sequence,
+                         const std::string& path,
+                         int width,
+                         int height);
 
 // {"fx":..,"fy":..,"cx":..,"cy":..,"width":..,"height":..} (read with
 // cv::FileStorage).

@@ -27,6 +27,16 @@ DEFINE_string(cam_from_world,
               "[R | t] row by row (world y up; \"1,0,0,0,0,1,0,0,0,0,1,0\" "
               "when the poses are in camera coordinates); empty: pina_synth's "
               "camera.");
+DEFINE_string(color_intrinsics,
+              "",
+              "JSON file as for --intrinsics: the colour camera, when the "
+              "colour images are not aligned with the depth (empty: aligned, "
+              "the depth camera).");
+DEFINE_string(depth_to_color,
+              "",
+              "12 comma-separated values, the colour-camera-from-depth-camera "
+              "transform [R | t] row by row (metres); empty: the identity "
+              "(aligned images).");
 DEFINE_string(intrinsics,
               "",
               "JSON file {\"fx\",\"fy\",\"cx\",\"cy\",\"width\",\"height\"}; "
@@ -115,20 +125,27 @@ std::string ResolveFlagPath(const std::string& flag_name) {
   return resolved;
 }
 
-bool CamFromWorldFromFlags(Eigen::Isometry3d* cam_from_world) {
-  if (FLAGS_cam_from_world.empty()) return false;
+namespace {
+
+// A rigid transform flag: 12 comma-separated values, [R | t] row by row.
+Eigen::Isometry3d ParseRigidTransformFlag(const std::string& flag,
+                                          const std::string& value) {
   std::vector<double> values;
-  std::stringstream stream(FLAGS_cam_from_world);
+  std::stringstream stream(value);
   for (std::string item; std::getline(stream, item, ',');) {
     char* end = nullptr;
     values.push_back(std::strtod(item.c_str(), &end));
     PINA_INPUT_CHECK(!item.empty() && *end == '\0',
-                     "--cam_from_world: '",
+                     "--",
+                     flag,
+                     ": '",
                      item,
                      "' is not a number");
   }
   PINA_INPUT_CHECK(values.size() == 12,
-                   "--cam_from_world: expected 12 values, got ",
+                   "--",
+                   flag,
+                   ": expected 12 values, got ",
                    values.size());
   Eigen::Isometry3d parsed = Eigen::Isometry3d::Identity();
   parsed.matrix().topRows<3>() =
@@ -138,8 +155,18 @@ bool CamFromWorldFromFlags(Eigen::Isometry3d* cam_from_world) {
   PINA_INPUT_CHECK(
       (r * r.transpose() - Eigen::Matrix3d::Identity()).norm() < 1e-4 &&
           r.determinant() > 0,
-      "--cam_from_world: the 3x3 part is not a rotation");
-  *cam_from_world = parsed;
+      "--",
+      flag,
+      ": the 3x3 part is not a rotation");
+  return parsed;
+}
+
+}  // namespace
+
+bool CamFromWorldFromFlags(Eigen::Isometry3d* cam_from_world) {
+  if (FLAGS_cam_from_world.empty()) return false;
+  *cam_from_world =
+      ParseRigidTransformFlag("cam_from_world", FLAGS_cam_from_world);
   return true;
 }
 
@@ -148,6 +175,11 @@ SequenceOptions SequenceOptionsFromFlags() {
   options.depth_dir = ResolveFlagPath("depth_dir");
   options.mask_dir = ResolveFlagPath("mask_dir");
   options.color_dir = ResolveFlagPath("color_dir");
+  options.color_intrinsics_path = ResolveFlagPath("color_intrinsics");
+  if (!FLAGS_depth_to_color.empty()) {
+    options.color_from_depth =
+        ParseRigidTransformFlag("depth_to_color", FLAGS_depth_to_color);
+  }
   options.depth.depth_scale = FLAGS_depth_scale;
   options.depth.min_depth = FLAGS_min_depth;
   options.depth.max_depth = FLAGS_max_depth;

@@ -5,8 +5,8 @@
 // Flags (all usable in a --flagfile; relative paths written in a flagfile
 // resolve against the flagfile's folder, those given on the command line
 // against the working folder):
-//   --depth_dir --mask_dir --color_dir --depth_scale --intrinsics | --fx --fy
-//   --cx --cy
+//   --depth_dir --mask_dir --color_dir --color_intrinsics --depth_to_color
+//   --depth_scale --intrinsics | --fx --fy --cx --cy
 //   --first_frame --last_frame --frame_stride --min_depth --max_depth
 //   --init_poses
 //   --body_model --voxel_size --outlier_mean_k --outlier_stddev
@@ -28,6 +28,8 @@
 DECLARE_string(depth_dir);
 DECLARE_string(mask_dir);
 DECLARE_string(color_dir);
+DECLARE_string(color_intrinsics);
+DECLARE_string(depth_to_color);
 DECLARE_double(depth_scale);
 DECLARE_string(intrinsics);
 DECLARE_double(fx);

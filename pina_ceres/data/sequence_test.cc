@@ -231,6 +231,47 @@ TEST(Sequence, MaskCountOrNameMismatch) {
                   "000001.png: no mask '000001.png'");
 }
 
+// Colour images must have the depth's size unless a colour camera is given
+// (--color_intrinsics), whose size they must have then; registration without
+// colour images is an error.
+TEST(Sequence, ColourImagesHaveTheColourCamerasSize) {
+  const std::string dir = MakeTestDir();
+  SequenceOptions options = MakeSequence(dir, 2);
+  CreateDirectories(JoinPath(dir, "color"));
+  options.color_dir = JoinPath(dir, "color");
+  for (int i = 0; i < 2; ++i) {
+    WritePng(JoinPath(dir, "color/" + FrameName(i)),
+             Image<uint8_t>(kWidth, kHeight, 3));
+  }
+  const Sequence aligned = OpenSequence(options);
+  EXPECT_EQ(aligned.color_camera.width, kWidth);
+  EXPECT_EQ(aligned.color_camera.fx, aligned.camera.fx);
+
+  WritePng(JoinPath(dir, "color/" + FrameName(1)),
+           Image<uint8_t>(2 * kWidth, 2 * kHeight, 3));
+  const std::string message = InputErrorMessage([&] { OpenSequence(options); });
+  EXPECT_CONTAINS(message,
+                  "color/000001.png: colour image is 80x60 but the "
+                  "depth images are 40x30");
+  EXPECT_CONTAINS(message, "--color_intrinsics and --depth_to_color");
+
+  // A colour camera of twice the resolution: the same files are right.
+  std::ofstream(JoinPath(dir, "color.json"))
+      << "{\"fx\": 80.0, \"fy\": 80.0, \"cx\": 39.5, \"cy\": 29.5, "
+         "\"width\": 80, \"height\": 60}\n";
+  options.color_intrinsics_path = JoinPath(dir, "color.json");
+  EXPECT_CONTAINS(InputErrorMessage([&] { OpenSequence(options); }),
+                  "color/000000.png: colour image is 40x30 but "
+                  "--color_intrinsics");
+  WritePng(JoinPath(dir, "color/" + FrameName(0)),
+           Image<uint8_t>(2 * kWidth, 2 * kHeight, 3));
+  EXPECT_EQ(OpenSequence(options).color_camera.width, 80);
+
+  options.color_dir.clear();
+  EXPECT_CONTAINS(InputErrorMessage([&] { OpenSequence(options); }),
+                  "without colour images");
+}
+
 TEST(Sequence, EmptyMaskNamesTheMask) {
   const std::string dir = MakeTestDir();
   const SequenceOptions options = MakeSequence(dir, 2);

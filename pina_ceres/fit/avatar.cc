@@ -3,6 +3,8 @@
 #include <glog/logging.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <opencv2/core.hpp>
@@ -28,7 +30,8 @@ std::string HeaderJson(const Avatar& avatar) {
   cv::FileStorage storage(".json",
                           cv::FileStorage::WRITE | cv::FileStorage::MEMORY |
                               cv::FileStorage::FORMAT_JSON);
-  storage << "format_version" << kAvatarFormatVersion;
+  storage << "format_version"
+          << (avatar.has_color() ? kAvatarFormatVersion : 1);
   const ShapeNetworkOptions& shape = avatar.shape_options;
   storage << "shape"
           << "{";
@@ -55,6 +58,13 @@ std::string HeaderJson(const Avatar& avatar) {
   storage << "betas" << ToVector<double>(avatar.betas);
   storage << "canonical_pose"
           << ToVector<double>(Eigen::VectorXd(avatar.canonical_pose));
+  if (avatar.has_color()) {
+    storage << "color"
+            << "{";
+    storage << "num_vertices" << avatar.color_mesh.num_vertices();
+    storage << "num_faces" << avatar.color_mesh.num_faces();
+    storage << "}";
+  }
   std::string json = storage.releaseAndGetString();
   // One line: JSON whitespace is free, and the header ends at the first
   // newline.
@@ -74,6 +84,65 @@ void ReadKey(const cv::FileNode& parent,
   node >> *value;
 }
 
+// Bytes of the colour block for a mesh of this size.
+size_t ColorBlockBytes(int64_t num_vertices, int64_t num_faces) {
+  return static_cast<size_t>(num_vertices) * (3 * sizeof(double) + 3) +
+         static_cast<size_t>(num_faces) * 3 * sizeof(int32_t);
+}
+
+void WriteColorBlock(const TriangleMesh& mesh, std::ostream* stream) {
+  for (const Eigen::Vector3d& vertex : mesh.vertices) {
+    stream->write(reinterpret_cast<const char*>(vertex.data()),
+                  3 * sizeof(double));
+  }
+  for (const Eigen::Vector3f& color : mesh.vertex_colors) {
+    for (int c = 0; c < 3; ++c) {
+      const char byte = static_cast<char>(static_cast<uint8_t>(
+          std::lround(255.0f * std::clamp(color[c], 0.0f, 1.0f))));
+      stream->put(byte);
+    }
+  }
+  for (const Eigen::Vector3i& face : mesh.faces) {
+    const int32_t corners[3] = {face[0], face[1], face[2]};
+    stream->write(reinterpret_cast<const char*>(corners), sizeof(corners));
+  }
+}
+
+TriangleMesh ReadColorBlock(const char* data,
+                            int num_vertices,
+                            int num_faces,
+                            const std::string& path) {
+  TriangleMesh mesh;
+  mesh.vertices.resize(num_vertices);
+  mesh.vertex_colors.resize(num_vertices);
+  mesh.faces.resize(num_faces);
+  for (int v = 0; v < num_vertices; ++v) {
+    std::memcpy(mesh.vertices[v].data(), data, 3 * sizeof(double));
+    data += 3 * sizeof(double);
+  }
+  for (int v = 0; v < num_vertices; ++v) {
+    for (int c = 0; c < 3; ++c) {
+      mesh.vertex_colors[v][c] = static_cast<uint8_t>(*data++) / 255.0f;
+    }
+  }
+  for (int f = 0; f < num_faces; ++f) {
+    int32_t corners[3];
+    std::memcpy(corners, data, sizeof(corners));
+    data += sizeof(corners);
+    for (int k = 0; k < 3; ++k) {
+      PINA_INPUT_CHECK(corners[k] >= 0 && corners[k] < num_vertices,
+                       path,
+                       ": colour mesh face ",
+                       f,
+                       " has vertex ",
+                       corners[k],
+                       " out of range");
+      mesh.faces[f][k] = corners[k];
+    }
+  }
+  return mesh;
+}
+
 }  // namespace
 
 void WriteAvatar(const std::string& path, const Avatar& avatar) {
@@ -82,6 +151,8 @@ void WriteAvatar(const std::string& path, const Avatar& avatar) {
   CHECK_EQ(static_cast<int>(avatar.skinning_parameters.size()),
            SkinningNetwork(avatar.skinning_options).num_parameters());
   CHECK(avatar.body_model.find('\n') == std::string::npos);
+  CHECK_EQ(avatar.color_mesh.vertex_colors.size(),
+           avatar.color_mesh.vertices.size());
   const std::string header = HeaderJson(avatar);
   WriteFileAtomically(path, [&](const std::string& temp_path) {
     std::ofstream stream(temp_path, std::ios::binary);
@@ -92,6 +163,7 @@ void WriteAvatar(const std::string& path, const Avatar& avatar) {
           reinterpret_cast<const char*>(weights->data()),
           static_cast<std::streamsize>(weights->size() * sizeof(double)));
     }
+    if (avatar.has_color()) WriteColorBlock(avatar.color_mesh, &stream);
     PINA_INPUT_CHECK(stream.good(), temp_path, ": cannot write the avatar");
   });
 }
@@ -114,6 +186,7 @@ Avatar ReadAvatar(const std::string& path) {
 
   Avatar avatar;
   int shape_count = 0, skinning_count = 0;
+  int color_vertices = 0, color_faces = 0;
   try {
     const cv::FileStorage storage(header,
                                   cv::FileStorage::READ |
@@ -122,12 +195,24 @@ Avatar ReadAvatar(const std::string& path) {
     const cv::FileNode root = storage.root();
     int version = 0;
     ReadKey(root, "format_version", path, &version);
-    PINA_INPUT_CHECK(version == kAvatarFormatVersion,
+    PINA_INPUT_CHECK(version == 1 || version == kAvatarFormatVersion,
                      path,
                      ": avatar format version ",
                      version,
-                     ", this build reads version ",
+                     ", this build reads versions 1 to ",
                      kAvatarFormatVersion);
+    const cv::FileNode color = root["color"];
+    PINA_INPUT_CHECK(color.empty() == (version == 1),
+                     path,
+                     version == 1 ? ": avatar format version 1 has no 'color'"
+                                  : ": avatar header has no 'color'");
+    if (!color.empty()) {
+      ReadKey(color, "num_vertices", path, &color_vertices);
+      ReadKey(color, "num_faces", path, &color_faces);
+      PINA_INPUT_CHECK(color_vertices > 0 && color_faces >= 0,
+                       path,
+                       ": avatar header has an empty colour mesh");
+    }
     const cv::FileNode shape = root["shape"];
     const cv::FileNode skinning = root["skinning"];
     PINA_INPUT_CHECK(!shape.empty() && !skinning.empty(),
@@ -214,13 +299,16 @@ Avatar ReadAvatar(const std::string& path) {
   const size_t expected_bytes =
       (static_cast<size_t>(expected_shape) + expected_skinning) *
       sizeof(double);
+  const size_t color_bytes = ColorBlockBytes(color_vertices, color_faces);
   const size_t weight_bytes = contents.size() - header_end - 1;
-  PINA_INPUT_CHECK(weight_bytes == expected_bytes,
+  PINA_INPUT_CHECK(weight_bytes == expected_bytes + color_bytes,
                    path,
                    ": avatar holds ",
                    weight_bytes,
-                   " bytes of weights, expected ",
-                   expected_bytes,
+                   " bytes of weights",
+                   color_bytes > 0 ? " and colour" : "",
+                   ", expected ",
+                   expected_bytes + color_bytes,
                    " (truncated or not written by this format version)");
   const char* data = contents.data() + header_end + 1;
   avatar.shape_parameters.resize(expected_shape);
@@ -230,6 +318,10 @@ Avatar ReadAvatar(const std::string& path) {
   std::memcpy(avatar.skinning_parameters.data(),
               data + expected_shape * sizeof(double),
               expected_skinning * sizeof(double));
+  if (color_vertices > 0) {
+    avatar.color_mesh = ReadColorBlock(
+        data + expected_bytes, color_vertices, color_faces, path);
+  }
   return avatar;
 }
 

@@ -63,6 +63,7 @@ TriangleMesh SkinCanonicalMesh(const Avatar& avatar,
   const int num_chunks = (num_vertices + kChunk - 1) / kChunk;
   TriangleMesh posed;
   posed.faces = canonical.faces;
+  posed.vertex_colors = canonical.vertex_colors;
   posed.vertices.resize(num_vertices);
   ParallelFor(0, num_chunks, [&](int64_t chunk) {
     const int begin = static_cast<int>(chunk) * kChunk;

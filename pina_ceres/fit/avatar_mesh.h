@@ -41,8 +41,8 @@ TriangleMesh CanonicalAvatarMesh(const Avatar& avatar,
 
 // `canonical` (a canonical-space mesh of the avatar) forward-skinned to
 // (pose, translation) with the skinning network's weights at its vertices;
-// faces are kept, per-vertex data is dropped. `skeleton` must be the
-// avatar's: CanonicalSkeleton(BodyPoser(body, avatar.betas),
+// faces and vertex colours are kept, normals are dropped. `skeleton` must be
+// the avatar's: CanonicalSkeleton(BodyPoser(body, avatar.betas),
 // avatar.canonical_pose). Multithreaded.
 TriangleMesh SkinCanonicalMesh(const Avatar& avatar,
                                const CanonicalSkeleton& skeleton,

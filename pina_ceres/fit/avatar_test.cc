@@ -94,6 +94,55 @@ TEST(Avatar, BadFilesAreInputErrorsNamingTheFile) {
             std::string::npos);
 }
 
+// Colour is an optional block: an avatar with a colour mesh is format
+// version 2 and reads back exactly (8-bit colours); one without stays
+// version 1, the layout before colour, byte for byte.
+TEST(Avatar, ColourMeshRoundTripsAndOnlyColourChangesTheVersion) {
+  const std::string dir = MakeTestDir();
+  const Avatar plain = SmallAvatar();
+  WriteAvatar(JoinPath(dir, "plain.avatar"), plain);
+  const std::string plain_contents =
+      ReadFileToString(JoinPath(dir, "plain.avatar"));
+  EXPECT_NE(plain_contents.find("\"format_version\": 1"), std::string::npos);
+  EXPECT_EQ(plain_contents.find("color"), std::string::npos);
+  EXPECT_FALSE(ReadAvatar(JoinPath(dir, "plain.avatar")).has_color());
+
+  Avatar colored = plain;
+  colored.color_mesh = MakeIcosphere(Eigen::Vector3d(0.1, 0.2, 0.3), 0.5, 1);
+  for (int v = 0; v < colored.color_mesh.num_vertices(); ++v) {
+    colored.color_mesh.vertex_colors.emplace_back(
+        v / 255.0f, (255 - v) / 255.0f, (3 * v % 256) / 255.0f);
+  }
+  const std::string path = JoinPath(dir, "colored.avatar");
+  WriteAvatar(path, colored);
+  const std::string contents = ReadFileToString(path);
+  EXPECT_NE(contents.find("\"format_version\": 2"), std::string::npos);
+  const Avatar read = ReadAvatar(path);
+  ASSERT_TRUE(read.has_color());
+  EXPECT_EQ(read.shape_parameters, plain.shape_parameters);
+  EXPECT_EQ(read.color_mesh.vertices, colored.color_mesh.vertices);
+  EXPECT_EQ(read.color_mesh.faces, colored.color_mesh.faces);
+  ASSERT_EQ(read.color_mesh.vertex_colors.size(),
+            colored.color_mesh.vertex_colors.size());
+  for (size_t v = 0; v < read.color_mesh.vertex_colors.size(); ++v) {
+    EXPECT_EQ(read.color_mesh.vertex_colors[v],
+              colored.color_mesh.vertex_colors[v]);
+  }
+  // The weights and the header are those of the plain file.
+  EXPECT_EQ(contents.substr(
+                contents.find('\n', 12) + 1,
+                plain_contents.size() - plain_contents.find('\n', 12) - 1),
+            plain_contents.substr(plain_contents.find('\n', 12) + 1));
+
+  const std::string truncated = JoinPath(dir, "truncated.avatar");
+  std::ofstream(truncated, std::ios::binary)
+      << contents.substr(0, contents.size() - 4);
+  EXPECT_NE(InputErrorMessage([&] {
+              ReadAvatar(truncated);
+            }).find("truncated.avatar: avatar holds"),
+            std::string::npos);
+}
+
 TEST(Avatar, MustMatchTheBodyItIsPosedOn) {
   const BodyModel body = MakeDefaultBody();
   Avatar avatar;

@@ -167,7 +167,9 @@ void RenderPanel(const TriangleMesh& mesh,
   const Eigen::Vector3d rim =
       world_from_view * Eigen::Vector3d(0.4, 0.3, -1.0).normalized();
   const Eigen::Vector3d key_color(1.0, 0.94, 0.85), fill_color(0.6, 0.68, 0.85);
-  const Eigen::Vector3d albedo(0.8, 0.66, 0.56);  // Clay.
+  const Eigen::Vector3d kClay(0.8, 0.66, 0.56);
+  const bool colored = !mesh.vertex_colors.empty();
+  CHECK(!colored || mesh.vertex_colors.size() == mesh.vertices.size());
   auto shade = [&](int x, int y) -> Eigen::Vector3d {
     const int face = render.face_at(x, y);
     if (face < 0) return Eigen::Vector3d::Ones();  // White background (linear).
@@ -181,6 +183,17 @@ void RenderPanel(const TriangleMesh& mesh,
                                mesh.vertices[corners[2]]);
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();
     for (int c = 0; c < 3; ++c) normal += weights[c] * normals[corners[c]];
+    Eigen::Vector3d albedo = kClay;
+    if (colored) {
+      // Vertex colours are display values: to linear for the shading.
+      Eigen::Vector3d display = Eigen::Vector3d::Zero();
+      for (int c = 0; c < 3; ++c) {
+        display += weights[c] * mesh.vertex_colors[corners[c]].cast<double>();
+      }
+      for (int c = 0; c < 3; ++c) {
+        albedo[c] = std::pow(std::clamp(display[c], 0.0, 1.0), 2.2);
+      }
+    }
     normal.normalize();
     const Eigen::Vector3d to_eye = (eye - point).normalized();
     if (normal.dot(to_eye) < 0.0) normal = mesh.FaceNormal(face);

@@ -1,6 +1,7 @@
 // Shaded previews of triangle meshes: side-by-side panels, one per mesh, each
 // scaled to fill its panel, smooth-shaded clay on a white background (what
-// pina_body's preview.png shows; usable for fitted avatars and animations).
+// pina_body's preview.png shows; usable for fitted avatars and animations);
+// a mesh with vertex colours is shaded with those instead of clay.
 #ifndef PINA_CERES_GEOMETRY_MESH_PREVIEW_H_
 #define PINA_CERES_GEOMETRY_MESH_PREVIEW_H_
 

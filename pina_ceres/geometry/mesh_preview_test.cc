@@ -243,6 +243,24 @@ TEST(MeshPreviewTest, CameraDistanceScalesOutsideTheBodySizedRange) {
   }
 }
 
+// Vertex colours replace the clay: a sphere whose left half is blue and right
+// half red (seen from the front) shows blue on the left and red on the right.
+TEST(MeshPreviewTest, VertexColoursAreShaded) {
+  TriangleMesh sphere = MakeIcosphere(Eigen::Vector3d::Zero(), 0.5, 3);
+  for (const Eigen::Vector3d& p : sphere.vertices) {
+    sphere.vertex_colors.push_back(p.x() < 0
+                                       ? Eigen::Vector3f(0.1f, 0.2f, 0.9f)
+                                       : Eigen::Vector3f(0.9f, 0.1f, 0.1f));
+  }
+  MeshPreviewOptions options;
+  options.panel_width = 100;
+  options.panel_height = 100;
+  const Image<uint8_t> image = RenderMeshPreview({sphere}, options);
+  const int y = 50;
+  EXPECT_GT(image.at(35, y, 2), image.at(35, y, 0) + 60);  // Blue on the left.
+  EXPECT_GT(image.at(65, y, 0), image.at(65, y, 2) + 60);  // Red on the right.
+}
+
 TEST(MeshPreviewTest, RenderingIsDeterministicAndWritesThePng) {
   MeshPreviewOptions options;
   options.panel_height = 64;
