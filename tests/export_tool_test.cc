@@ -1,6 +1,7 @@
 // pina_export end to end on a tiny avatar (small networks, sphere-initialised
 // shape, untrained skinning): the .glb of a procedural motion and of the bare
-// rig loads back with tinygltf, and bad inputs fail with one line on stderr
+// rig loads back with tinygltf, a coloured avatar's has COLOR_0, and bad
+// inputs fail with one line on stderr
 // and no output. The file's contents are tested in
 // pina_ceres/fit/gltf_export_test.cc.
 #include <gtest/gtest.h>
@@ -74,6 +75,33 @@ TEST(ExportTool, WritesTheBareRigWithoutAMotion) {
   const tinygltf::Model model = LoadGlb(JoinPath(root, "avatar.glb"));
   EXPECT_EQ(model.skins.size(), 1u);
   EXPECT_TRUE(model.animations.empty());
+}
+
+TEST(ExportTool, AColouredAvatarExportsItsColours) {
+  const std::string root = MakeTestDir();
+  WriteTinyAvatar(JoinPath(root, "colored.avatar"), /*colored=*/true);
+  ASSERT_EQ(RunExport(root,
+                      std::string("--avatar=colored.avatar --output=a.glb") +
+                          kSmallMise)
+                .exit_status,
+            0);
+  const tinygltf::Model model = LoadGlb(JoinPath(root, "a.glb"));
+  const tinygltf::Primitive& primitive = model.meshes.at(0).primitives.at(0);
+  ASSERT_EQ(primitive.attributes.count("COLOR_0"), 1u);
+  EXPECT_EQ(model.accessors.at(primitive.attributes.at("COLOR_0")).count,
+            model.accessors.at(primitive.attributes.at("POSITION")).count);
+  // The uncoloured avatar has none.
+  WriteTinyAvatar(JoinPath(root, "tiny.avatar"));
+  ASSERT_EQ(
+      RunExport(root,
+                std::string("--avatar=tiny.avatar --output=b.glb") + kSmallMise)
+          .exit_status,
+      0);
+  EXPECT_EQ(LoadGlb(JoinPath(root, "b.glb"))
+                .meshes.at(0)
+                .primitives.at(0)
+                .attributes.count("COLOR_0"),
+            0u);
 }
 
 TEST(ExportTool, BadInputsFailWithOneLineAndNoOutput) {

@@ -26,6 +26,7 @@
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/data/sequence_flags.h"  // --body_model.
 #include "pina_ceres/fit/avatar.h"
+#include "pina_ceres/fit/avatar_color.h"
 #include "pina_ceres/fit/avatar_mesh.h"
 #include "pina_ceres/fit/gltf_export.h"
 #include "pina_ceres/geometry/mise.h"
@@ -87,11 +88,14 @@ int Run() {
                                               motion.num_frames(),
                                               " frames)"));
   const auto start = std::chrono::steady_clock::now();
-  const TriangleMesh canonical = CanonicalAvatarMesh(
+  TriangleMesh canonical = CanonicalAvatarMesh(
       avatar, avatar.canonical_pose, CanonicalAvatarBox(avatar, body), mise);
   PINA_INPUT_CHECK(canonical.num_faces() > 0,
                    avatar_path,
                    ": the shape network has no surface in the canonical box");
+  // A coloured avatar (fitted with colour images) exports its colours.
+  if (avatar.has_color())
+    CanonicalColorField(avatar.color_mesh).ColorMesh(&canonical);
   const std::string parent = ParentPath(output);
   if (!parent.empty()) CreateDirectories(parent);
   WriteRiggedGltf(output,

@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <limits>
 #include <numeric>
@@ -167,7 +168,14 @@ Eigen::MatrixXd VertexSkinningWeights(const Avatar& avatar,
   return weights;
 }
 
-// The mesh primitive: positions, normals, joints, weights and indices.
+// glTF's COLOR_0 is linear; the avatar's colours are the images' (sRGB)
+// values in [0, 1].
+float SrgbToLinear(float c) {
+  return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+
+// The mesh primitive: positions, normals, joints, weights and indices, and
+// COLOR_0 when the mesh has vertex colours.
 tinygltf::Primitive MeshPrimitive(const Avatar& avatar,
                                   const TriangleMesh& canonical,
                                   GltfBuilder* builder) {
@@ -176,7 +184,9 @@ tinygltf::Primitive MeshPrimitive(const Avatar& avatar,
     mesh.ComputeVertexNormals();
   }
   const Eigen::MatrixXd weights = VertexSkinningWeights(avatar, mesh);
-  std::vector<float> positions, normals, vertex_weights;
+  const bool colored =
+      static_cast<int>(mesh.vertex_colors.size()) == mesh.num_vertices();
+  std::vector<float> positions, normals, vertex_weights, colors;
   std::vector<uint8_t> vertex_joints;
   for (int v = 0; v < mesh.num_vertices(); ++v) {
     AppendVector(mesh.vertices[v], &positions);
@@ -186,6 +196,12 @@ tinygltf::Primitive MeshPrimitive(const Avatar& avatar,
     AppendVector(normal.norm() > 1e-12 ? Eigen::Vector3d(normal.normalized())
                                        : Eigen::Vector3d::UnitY(),
                  &normals);
+    if (colored) {
+      for (int c = 0; c < 3; ++c) {
+        colors.push_back(
+            SrgbToLinear(std::clamp(mesh.vertex_colors[v][c], 0.0f, 1.0f)));
+      }
+    }
     const VertexInfluences influences = LargestInfluences(weights.col(v));
     for (int k = 0; k < kGltfInfluences; ++k) {
       vertex_joints.push_back(static_cast<uint8_t>(influences.joints[k]));
@@ -215,6 +231,13 @@ tinygltf::Primitive MeshPrimitive(const Avatar& avatar,
                            TINYGLTF_COMPONENT_TYPE_FLOAT,
                            TINYGLTF_TYPE_VEC4,
                            TINYGLTF_TARGET_ARRAY_BUFFER);
+  if (colored) {
+    primitive.attributes["COLOR_0"] =
+        builder->AddAccessor(colors,
+                             TINYGLTF_COMPONENT_TYPE_FLOAT,
+                             TINYGLTF_TYPE_VEC3,
+                             TINYGLTF_TARGET_ARRAY_BUFFER);
+  }
   primitive.indices =
       builder->AddAccessor(indices,
                            TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT,
@@ -364,7 +387,10 @@ std::string RiggedGltfBinary(const Avatar& avatar,
   // environment map render black (three.js does): a matte grey instead.
   tinygltf::Material material;
   material.name = "avatar";
-  material.pbrMetallicRoughness.baseColorFactor = {0.8, 0.8, 0.8, 1.0};
+  // COLOR_0 multiplies the base colour: white when the mesh is coloured.
+  const double base =
+      canonical.vertex_colors.size() == canonical.vertices.size() ? 1.0 : 0.8;
+  material.pbrMetallicRoughness.baseColorFactor = {base, base, base, 1.0};
   material.pbrMetallicRoughness.metallicFactor = 0.0;
   material.pbrMetallicRoughness.roughnessFactor = 0.8;
   material.doubleSided = false;

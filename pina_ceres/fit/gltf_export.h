@@ -59,7 +59,9 @@ struct GltfExportOptions {
 
 // The .glb bytes of `avatar` (whose body model is `body`) with the canonical
 // mesh `canonical` (e.g. CanonicalAvatarMesh at the canonical pose; its
-// vertex normals are used when it has them, else area-weighted ones) and,
+// vertex normals are used when it has them, else area-weighted ones; its
+// vertex colours, when it has one per vertex, become COLOR_0, linearised
+// from sRGB) and,
 // when `motion` is not null, its frames as an animation (translations and
 // poses of `motion`; its betas are ignored). CHECKs a mesh with faces and a
 // 24-bone skinning network (CheckAvatarMatchesBody checks user input).

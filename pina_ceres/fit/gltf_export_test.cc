@@ -11,6 +11,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <map>
@@ -665,6 +666,46 @@ TEST(GltfExport, WithoutAMotionHasNoAnimationAndIsValid) {
   EXPECT_EQ(warning, "");
   EXPECT_TRUE(model.animations.empty());
   ExpectStructurallyValid(model);
+}
+
+TEST(GltfExport, VertexColoursBecomeLinearColor0) {
+  const Scene& scene = GetScene();
+  // The uncoloured export has no colour attribute and a grey material.
+  EXPECT_EQ(AvatarPrimitive(scene.model).attributes.count("COLOR_0"), 0u);
+  TriangleMesh colored = scene.canonical;
+  for (int v = 0; v < colored.num_vertices(); ++v) {
+    colored.vertex_colors.emplace_back(
+        (v % 11) / 10.0f, 0.5f, v % 2 == 0 ? 0.0f : 1.0f);
+  }
+  const std::string glb =
+      RiggedGltfBinary(scene.avatar, scene.body, colored, nullptr);
+  tinygltf::Model model;
+  std::string error, warning;
+  tinygltf::TinyGLTF loader;
+  ASSERT_TRUE(loader.LoadBinaryFromMemory(
+      &model,
+      &error,
+      &warning,
+      reinterpret_cast<const unsigned char*>(glb.data()),
+      static_cast<unsigned int>(glb.size())))
+      << error;
+  ExpectStructurallyValid(model);
+  const std::vector<double> colors = AttributeValues(model, "COLOR_0");
+  ASSERT_EQ(colors.size(), 3u * colored.num_vertices());
+  // sRGB to linear: 0 and 1 stay, 0.5 becomes 0.214.
+  for (int v = 0; v < colored.num_vertices(); ++v) {
+    const float r = colored.vertex_colors[v].x();
+    const double expected_r =
+        r <= 0.04045 ? r / 12.92 : std::pow((r + 0.055) / 1.055, 2.4);
+    EXPECT_NEAR(colors[3 * v], expected_r, 1e-6) << v;
+    EXPECT_NEAR(colors[3 * v + 1], 0.21404, 1e-4) << v;
+    EXPECT_EQ(colors[3 * v + 2], v % 2 == 0 ? 0.0 : 1.0) << v;
+  }
+  // COLOR_0 multiplies the base colour, which is then white.
+  const int material = AvatarPrimitive(model).material;
+  ASSERT_GE(material, 0);
+  EXPECT_EQ(model.materials[material].pbrMetallicRoughness.baseColorFactor,
+            std::vector<double>({1.0, 1.0, 1.0, 1.0}));
 }
 
 }  // namespace
