@@ -649,21 +649,26 @@ TEST(GltfExport, IsStructurallyValid) {
   ExpectStructurallyValid(scene.model);
 }
 
-TEST(GltfExport, WithoutAMotionHasNoAnimationAndIsValid) {
-  const Scene& scene = GetScene();
-  const std::string glb =
-      RiggedGltfBinary(scene.avatar, scene.body, scene.canonical, nullptr);
-  tinygltf::Model model;
+// `glb` loaded by tinygltf into `model`, without a warning.
+void LoadGlb(const std::string& glb, tinygltf::Model* model) {
   std::string error, warning;
   tinygltf::TinyGLTF loader;
   ASSERT_TRUE(loader.LoadBinaryFromMemory(
-      &model,
+      model,
       &error,
       &warning,
       reinterpret_cast<const unsigned char*>(glb.data()),
       static_cast<unsigned int>(glb.size())))
       << error;
   EXPECT_EQ(warning, "");
+}
+
+TEST(GltfExport, WithoutAMotionHasNoAnimationAndIsValid) {
+  const Scene& scene = GetScene();
+  const std::string glb =
+      RiggedGltfBinary(scene.avatar, scene.body, scene.canonical, nullptr);
+  tinygltf::Model model;
+  ASSERT_NO_FATAL_FAILURE(LoadGlb(glb, &model));
   EXPECT_TRUE(model.animations.empty());
   ExpectStructurallyValid(model);
 }
@@ -680,15 +685,7 @@ TEST(GltfExport, VertexColoursBecomeLinearColor0) {
   const std::string glb =
       RiggedGltfBinary(scene.avatar, scene.body, colored, nullptr);
   tinygltf::Model model;
-  std::string error, warning;
-  tinygltf::TinyGLTF loader;
-  ASSERT_TRUE(loader.LoadBinaryFromMemory(
-      &model,
-      &error,
-      &warning,
-      reinterpret_cast<const unsigned char*>(glb.data()),
-      static_cast<unsigned int>(glb.size())))
-      << error;
+  ASSERT_NO_FATAL_FAILURE(LoadGlb(glb, &model));
   ExpectStructurallyValid(model);
   const std::vector<double> colors = AttributeValues(model, "COLOR_0");
   ASSERT_EQ(colors.size(), 3u * colored.num_vertices());
