@@ -1,12 +1,12 @@
 // Depth rasteriser: fixed-point edge functions, band-parallel z-buffer.
 #include "pina_ceres/geometry/depth_renderer.h"
 
+#include <glog/logging.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <utility>
-
-#include <glog/logging.h>
 
 #include "pina_ceres/geometry/triangle.h"
 #include "pina_ceres/util/parallel.h"
@@ -16,8 +16,8 @@ namespace {
 
 constexpr int kSubpixelBits = 8;
 constexpr int64_t kSubpixel = int64_t{1} << kSubpixelBits;
-// Snapped coordinates stay below 2^29, so edge functions (two products of differences
-// below 2^30) fit into int64 exactly.
+// Snapped coordinates stay below 2^29, so edge functions (two products of
+// differences below 2^30) fit into int64 exactly.
 constexpr double kGuardBand = double(int64_t{1} << 21);
 constexpr int kBandRows = 8;
 
@@ -34,15 +34,21 @@ struct SetupTriangle {
   int x_begin, x_end, y_begin, y_end;  // Pixel bounds, half open.
 };
 
-inline int64_t EdgeFunction(int64_t ax, int64_t ay, int64_t bx, int64_t by, int64_t px, int64_t py) {
+inline int64_t EdgeFunction(
+    int64_t ax, int64_t ay, int64_t bx, int64_t by, int64_t px, int64_t py) {
   return (bx - ax) * (py - ay) - (by - ay) * (px - ax);
 }
 
-// Antisymmetric tie rule: of the two (opposite) directions of a shared edge exactly one
-// owns the pixels lying on it, so neighbours neither both skip nor both take them.
-inline bool OwnsEdge(int64_t dx, int64_t dy) { return dy < 0 || (dy == 0 && dx > 0); }
+// Antisymmetric tie rule: of the two (opposite) directions of a shared edge
+// exactly one owns the pixels lying on it, so neighbours neither both skip nor
+// both take them.
+inline bool OwnsEdge(int64_t dx, int64_t dy) {
+  return dy < 0 || (dy == 0 && dx > 0);
+}
 
-int64_t FloorDiv(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+int64_t FloorDiv(int64_t a, int64_t b) {
+  return a >= 0 ? a / b : -((-a + b - 1) / b);
+}
 
 }  // namespace
 
@@ -71,7 +77,8 @@ DepthRender RenderDepth(const TriangleMesh& mesh,
     ScreenVertex& s = screen[i];
     if (!(p.z() >= options.near_plane)) return;
     const Eigen::Vector2d uv = camera.Project(p);
-    if (!(std::abs(uv.x()) < kGuardBand && std::abs(uv.y()) < kGuardBand)) return;
+    if (!(std::abs(uv.x()) < kGuardBand && std::abs(uv.y()) < kGuardBand))
+      return;
     s.x = std::llround(uv.x() * kSubpixel);
     s.y = std::llround(uv.y() * kSubpixel);
     s.inverse_depth = 1.0 / p.z();
@@ -86,16 +93,19 @@ DepthRender RenderDepth(const TriangleMesh& mesh,
     SetupTriangle& t = triangles[f];
     t.face = static_cast<int>(f);
     for (int k = 0; k < 3; ++k) {
-      CHECK(face[k] >= 0 && face[k] < num_vertices) << "face " << f << " out of range";
+      CHECK(face[k] >= 0 && face[k] < num_vertices)
+          << "face " << f << " out of range";
       t.v[k] = screen[face[k]];
       if (!t.v[k].valid) return;
     }
     if (options.cull_back_faces) {
       const Eigen::Vector3d& a = in_camera[face[0]];
-      const Eigen::Vector3d normal = (in_camera[face[1]] - a).cross(in_camera[face[2]] - a);
+      const Eigen::Vector3d normal =
+          (in_camera[face[1]] - a).cross(in_camera[face[2]] - a);
       if (normal.dot(a) >= 0) return;
     }
-    t.area2 = EdgeFunction(t.v[0].x, t.v[0].y, t.v[1].x, t.v[1].y, t.v[2].x, t.v[2].y);
+    t.area2 = EdgeFunction(
+        t.v[0].x, t.v[0].y, t.v[1].x, t.v[1].y, t.v[2].x, t.v[2].y);
     if (t.area2 == 0) return;
     if (t.area2 < 0) {
       std::swap(t.v[1], t.v[2]);
@@ -106,15 +116,19 @@ DepthRender RenderDepth(const TriangleMesh& mesh,
     const int64_t min_y = std::min({t.v[0].y, t.v[1].y, t.v[2].y});
     const int64_t max_y = std::max({t.v[0].y, t.v[1].y, t.v[2].y});
     // Pixel centres x * kSubpixel inside [min_x, max_x].
-    t.x_begin = static_cast<int>(std::max<int64_t>(0, -FloorDiv(-min_x, kSubpixel)));
-    t.x_end = static_cast<int>(std::min<int64_t>(width, FloorDiv(max_x, kSubpixel) + 1));
-    t.y_begin = static_cast<int>(std::max<int64_t>(0, -FloorDiv(-min_y, kSubpixel)));
-    t.y_end = static_cast<int>(std::min<int64_t>(height, FloorDiv(max_y, kSubpixel) + 1));
+    t.x_begin =
+        static_cast<int>(std::max<int64_t>(0, -FloorDiv(-min_x, kSubpixel)));
+    t.x_end = static_cast<int>(
+        std::min<int64_t>(width, FloorDiv(max_x, kSubpixel) + 1));
+    t.y_begin =
+        static_cast<int>(std::max<int64_t>(0, -FloorDiv(-min_y, kSubpixel)));
+    t.y_end = static_cast<int>(
+        std::min<int64_t>(height, FloorDiv(max_y, kSubpixel) + 1));
     keep[f] = t.x_begin < t.x_end && t.y_begin < t.y_end;
   });
 
-  // Bin triangles into bands of rows; each band is rasterised by one thread, in face order,
-  // so the result does not depend on the thread count.
+  // Bin triangles into bands of rows; each band is rasterised by one thread, in
+  // face order, so the result does not depend on the thread count.
   const int num_bands = (height + kBandRows - 1) / kBandRows;
   std::vector<std::vector<int>> bands(num_bands);
   for (int f = 0; f < num_faces; ++f) {
@@ -133,7 +147,8 @@ DepthRender RenderDepth(const TriangleMesh& mesh,
       const ScreenVertex& a = t.v[0];
       const ScreenVertex& b = t.v[1];
       const ScreenVertex& c = t.v[2];
-      // Edge k is opposite corner k; its function is that corner's unnormalised weight.
+      // Edge k is opposite corner k; its function is that corner's unnormalised
+      // weight.
       const int64_t bias0 = OwnsEdge(c.x - b.x, c.y - b.y) ? 0 : -1;
       const int64_t bias1 = OwnsEdge(a.x - c.x, a.y - c.y) ? 0 : -1;
       const int64_t bias2 = OwnsEdge(b.x - a.x, b.y - a.y) ? 0 : -1;
@@ -150,8 +165,10 @@ DepthRender RenderDepth(const TriangleMesh& mesh,
         int64_t w1 = EdgeFunction(c.x, c.y, a.x, a.y, px, py);
         int64_t w2 = EdgeFunction(a.x, a.y, b.x, b.y, px, py);
         const size_t row = static_cast<size_t>(y) * width;
-        for (int x = t.x_begin; x < t.x_end; ++x, w0 += step0, w1 += step1, w2 += step2) {
-          if ((w0 + bias0) < 0 || (w1 + bias1) < 0 || (w2 + bias2) < 0) continue;
+        for (int x = t.x_begin; x < t.x_end;
+             ++x, w0 += step0, w1 += step1, w2 += step2) {
+          if ((w0 + bias0) < 0 || (w1 + bias1) < 0 || (w2 + bias2) < 0)
+            continue;
           const double inverse_depth =
               (static_cast<double>(w0) * a.inverse_depth +
                static_cast<double>(w1) * b.inverse_depth +
@@ -177,15 +194,18 @@ Image<uint16_t> DepthToImage(const DepthRender& render, double depth_scale) {
   CHECK_GT(depth_scale, 0);
   Image<uint16_t> image(render.width, render.height);
   for (size_t i = 0; i < render.depth.size(); ++i) {
-    const double units = std::round(static_cast<double>(render.depth[i]) / depth_scale);
-    image.pixels[i] = units > 0 && units <= 65535 ? static_cast<uint16_t>(units) : 0;
+    const double units =
+        std::round(static_cast<double>(render.depth[i]) / depth_scale);
+    image.pixels[i] =
+        units > 0 && units <= 65535 ? static_cast<uint16_t>(units) : 0;
   }
   return image;
 }
 
 Image<uint8_t> DepthMask(const DepthRender& render) {
   Image<uint8_t> mask(render.width, render.height);
-  for (size_t i = 0; i < render.face.size(); ++i) mask.pixels[i] = render.face[i] >= 0 ? 255 : 0;
+  for (size_t i = 0; i < render.face.size(); ++i)
+    mask.pixels[i] = render.face[i] >= 0 ? 255 : 0;
   return mask;
 }
 
