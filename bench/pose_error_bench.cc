@@ -37,6 +37,10 @@ DEFINE_string(truth_body,
 DEFINE_bool(per_frame,
             false,
             "Also print every frame's MPJPE and root rotation error.");
+DEFINE_bool(per_joint,
+            false,
+            "Also print every joint's mean position and global rotation "
+            "error (over its frames in view with --joints_in_view).");
 DEFINE_string(joints_in_view,
               "",
               "Per frame and joint, 1 where the joint is in view (.npz with "
@@ -95,6 +99,9 @@ int Run() {
       1e3 * errors.vertex_error,
       1e3 * errors.translation_error,
       mean_angle * 180.0 / M_PI);
+  init_testing::FitErrors per_joint = errors;
+  // Per frame, the joints in view (scope.joints points here).
+  std::vector<std::array<bool, kNumJoints>> joints;
   if (!FLAGS_joints_in_view.empty()) {
     const NpzArchive arrays = ReadNpz(FLAGS_joints_in_view);
     const auto in_view = arrays.find("in_view");
@@ -107,7 +114,7 @@ int Run() {
                      ", ",
                      kNumJoints,
                      ")");
-    std::vector<std::array<bool, kNumJoints>> joints(poses.num_frames());
+    joints.resize(poses.num_frames());
     int count = 0;
     for (int f = 0; f < poses.num_frames(); ++f) {
       for (int j = 0; j < kNumJoints; ++j) {
@@ -120,9 +127,18 @@ int Run() {
         init_testing::CompareFit(body, poses, truth, truth.betas, scope);
     std::printf(
         ", MPJPE of the %d joints in view %.1f mm", count, 1e3 * visible.mpjpe);
+    if (FLAGS_per_joint) per_joint = visible;
   }
   std::printf(", root rotation %.1f deg\n",
               errors.mean_rotation_error[0] * 180.0 / M_PI);
+  if (FLAGS_per_joint) {
+    for (int j = 0; j < kNumJoints; ++j) {
+      std::printf("  joint %s: %.1f mm, %.1f deg\n",
+                  kJointNames[j],
+                  1e3 * per_joint.mean_position_error[j],
+                  per_joint.mean_rotation_error[j] * 180.0 / M_PI);
+    }
+  }
   if (FLAGS_per_frame) {
     for (int f = 0; f < poses.num_frames(); ++f) {
       std::vector<bool> only(poses.num_frames(), false);
@@ -132,6 +148,14 @@ int Run() {
       one.joints = nullptr;
       const init_testing::FitErrors frame =
           init_testing::CompareFit(body, poses, truth, truth.betas, one);
+      double visible_mpjpe = -1;
+      if (scope.joints != nullptr) {
+        init_testing::CompareScope in_view = one;
+        in_view.joints = scope.joints;
+        visible_mpjpe =
+            init_testing::CompareFit(body, poses, truth, truth.betas, in_view)
+                .mpjpe;
+      }
       int worst = 0;
       for (int j = 1; j < kNumJoints; ++j) {
         if (frame.mean_position_error[j] > frame.mean_position_error[worst]) {
@@ -139,11 +163,12 @@ int Run() {
         }
       }
       std::printf(
-          "  frame %d%s: MPJPE %.1f mm, root rotation %.1f deg, worst joint "
-          "%s %.1f mm, %.1f deg\n",
+          "  frame %d%s: MPJPE %.1f mm (in view %.1f mm), root rotation "
+          "%.1f deg, worst joint %s %.1f mm, %.1f deg\n",
           f,
           frames[f] ? "" : " (invalid)",
           1e3 * frame.mpjpe,
+          1e3 * visible_mpjpe,
           frame.mean_rotation_error[0] * 180.0 / M_PI,
           kJointNames[worst],
           1e3 * frame.mean_position_error[worst],

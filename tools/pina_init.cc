@@ -84,6 +84,11 @@ DEFINE_double(shape_prior_weight,
               pina::BodyFitOptions().shape_prior_weight,
               "Weight of the shape prior (per unit of beta); lower it (e.g. "
               "0.001) for clean depth of a naked subject.");
+DEFINE_double(unseen_legs_upright_weight,
+              pina::BodyFitOptions().unseen_legs_upright_weight,
+              "When neither leg is in view (a close camera), the pelvis is "
+              "pulled upright with this weight (per radian of tilt, about); "
+              "0 turns it off.");
 DEFINE_bool(personal_body,
             true,
             "Fit a personal body beyond the shape coefficients (bone lengths, "
@@ -210,6 +215,11 @@ int Run() {
   PINA_INPUT_CHECK(FLAGS_shape_prior_weight >= 0,
                    "--shape_prior_weight must not be negative");
   fit_options.shape_prior_weight = FLAGS_shape_prior_weight;
+  PINA_INPUT_CHECK(std::isfinite(FLAGS_unseen_legs_upright_weight) &&
+                       FLAGS_unseen_legs_upright_weight >= 0,
+                   "--unseen_legs_upright_weight must not be negative, got ",
+                   FLAGS_unseen_legs_upright_weight);
+  fit_options.unseen_legs_upright_weight = FLAGS_unseen_legs_upright_weight;
   std::vector<FramePose> first_starts;
   Eigen::VectorXd initial_betas;
   const bool user_start =

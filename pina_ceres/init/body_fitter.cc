@@ -23,6 +23,9 @@
 namespace pina {
 namespace {
 
+constexpr int kLeftHip = 1;  // SMPL joint indices.
+constexpr int kRightHip = 2;
+
 // Whether observed point `i` lies on a thin part of the silhouette (a limb).
 bool OnThinPart(const FrameObservation& frame, int i) {
   return i < static_cast<int>(frame.on_thin_part.size()) &&
@@ -434,9 +437,28 @@ void BodyFitter::AddDataTerms(
   }
 }
 
-void BodyFitter::AddPrior(FramePose* pose, ProblemParts* parts) const {
+void BodyFitter::AddPrior(const std::array<double, kNumJoints>& hold_weights,
+                          FramePose* pose,
+                          ProblemParts* parts) const {
   parts->problem->AddResidualBlock(
       new PosePriorCost(options_.pose_prior), nullptr, pose->pose.data());
+  if (options_.unseen_legs_upright_weight <= 0 ||
+      options_.occluded_hold_weight <= 0) {
+    return;
+  }
+  const double unseen =
+      std::min(hold_weights[kLeftHip], hold_weights[kRightHip]) /
+      options_.occluded_hold_weight;
+  if (unseen <= 0) return;
+  const Eigen::Vector3d world_up =
+      (cam_from_world_.inverse().linear() * Eigen::Vector3d(0, -1, 0))
+          .normalized();
+  parts->problem->AddResidualBlock(
+      new UprightCost(options_.unseen_legs_upright_weight * unseen,
+                      Eigen::Vector3d::UnitY(),
+                      world_up),
+      nullptr,
+      pose->pose.data());
 }
 
 double BodyFitter::FitFrame(const FrameObservation& frame,
@@ -468,7 +490,7 @@ double BodyFitter::FitFrame(const FrameObservation& frame,
                  betas,
                  &parts,
                  &hold_weights);
-    AddPrior(pose, &parts);
+    AddPrior(hold_weights, pose, &parts);
     ceres::Problem& problem = *parts.problem;
     if (options_.occluded_hold_weight > 0) {
       problem.AddResidualBlock(new JointHoldCost(hold_weights),
@@ -538,7 +560,7 @@ void BodyFitter::FitJointly(const std::vector<FrameObservation>& frames,
           betas,
           &parts,
           &hold);
-      AddPrior(pose, &parts);
+      AddPrior(hold, pose, &parts);
       if (previous >= 0 && static_cast<int>(f) == previous + 1) {
         FramePose* before = &(*poses)[previous];
         problem.AddResidualBlock(new TemporalSmoothnessCost(temporal),

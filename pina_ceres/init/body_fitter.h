@@ -122,6 +122,14 @@ struct BodyFitOptions {
   // joint pass the previous frame. 0: off.
   double occluded_hold_weight = 0.05;
   double occluded_visible_fraction = 0.05;
+  // Legs out of view (a close camera framing the upper body): with both
+  // hips' subtrees unseen (their hold weights), the root's tilt from the
+  // vertical is pulled with unseen_legs_upright_weight (per unit of
+  // |R up - up|, about per radian) x the smaller of the two hips' hold
+  // weights / occluded_hold_weight (UprightCost). Without it the pelvis
+  // tilts for free (the unseen legs follow it and the spine compensates).
+  // 0: off.
+  double unseen_legs_upright_weight = 0.05;
 
   // Schedule.
   int num_yaw_candidates = 8;
@@ -360,7 +368,11 @@ class BodyFitter {
       const std::vector<int>& seen_vertices) const;
   std::array<double, kNumJoints> HoldWeights(
       const std::vector<int>& seen_vertices) const;
-  void AddPrior(FramePose* pose, ProblemParts* parts) const;
+  // The pose prior; with `hold_weights` of the frame, the upright pull of
+  // unseen legs (unseen_legs_upright_weight).
+  void AddPrior(const std::array<double, kNumJoints>& hold_weights,
+                FramePose* pose,
+                ProblemParts* parts) const;
   // The end of a fit: refinement against the neighbours, the joint pass, the
   // final assessment and the result.
   void FinishFit(const std::vector<FrameObservation>& frames,

@@ -500,5 +500,76 @@ TEST(BodyFitter, HeldArmStaysAtTheReferenceAndDriftsWithoutTheHold) {
   EXPECT_LT(free_visible, 3 * kDegree);
 }
 
+// The upright pull of unseen legs. A close camera (1 m, at chest height,
+// 640 x 576) frames the upper body of a person the mean shape does not
+// describe: the legs are out of view (their hold weights are full) and a fit
+// from the root pitched forward by 10 degrees ends upright with the pull. A
+// single frame's torso already holds the tilt (0.8 degrees without the pull,
+// measured): the free tilt the pull removes builds up over a sequence whose
+// shape is fitted to half a body (BENCHMARKS.md, issue 10: close camera 47.7
+// -> 27.1 mm on the joints in view). With the legs in view the pull is not
+// added at all: the fit is the same bit for bit.
+TEST(BodyFitter, UnseenLegsKeepThePelvisUprightAndSeenLegsAreUntouched) {
+  BodyFitOptions options = FastOptions();
+  options.num_threads = 1;
+  const auto fit = [&](const SyntheticSequenceOptions& sequence,
+                       const FramePose& start,
+                       double weight,
+                       std::array<double, kNumJoints>* hold) {
+    const std::string dir = MakeTestDir();
+    WriteSyntheticSequence(Body(), sequence, dir);
+    const FrameObservation frame =
+        LoadSyntheticFrames(dir, sequence, options.max_points).at(0);
+    BodyFitOptions fit_options = options;
+    fit_options.unseen_legs_upright_weight = weight;
+    const BodyFitter fitter(
+        Body(), sequence.camera, SyntheticCamFromWorld(sequence), fit_options);
+    *hold = fitter.OccludedHoldWeights(frame, start, BetasVector::Zero());
+    FramePose pose = start;
+    BetasVector betas = BetasVector::Zero();
+    fitter.FitFrame(frame,
+                    {},
+                    options.outer_iterations,
+                    options.inner_iterations,
+                    1,
+                    false,
+                    1,
+                    &pose,
+                    &betas);
+    return pose;
+  };
+  FramePose truth;
+  truth.pose = NaturalPose();
+  FramePose tilted = truth;
+  tilted.pose.head<3>() = Eigen::Vector3d(10 * kDegree, 0, 0);
+
+  SyntheticSequenceOptions close = SmallSequence("naked", "clean");
+  close.camera = CameraIntrinsics{640, 576, 504.0, 504.0, 319.5, 287.5};
+  close.camera_distance = 1.0;
+  close.camera_height = 0.3;
+  close.betas = Eigen::VectorXd::Zero(10);
+  close.betas.head<4>() << 2.0, -1.5, 1.5, -2.0;
+  close.poses.poses = {truth.pose};
+  close.poses.translations = {truth.translation};
+  std::array<double, kNumJoints> hold;
+  const FramePose upright =
+      fit(close, tilted, options.unseen_legs_upright_weight, &hold);
+  EXPECT_GT(std::min(hold[1], hold[2]), 0.5 * options.occluded_hold_weight)
+      << "the legs should be out of view";
+  const double tilt = JointAngle(upright.pose, truth.pose, 0);
+  std::printf("close camera: root %.2f deg from the truth\n", tilt / kDegree);
+  EXPECT_LT(tilt, 1 * kDegree);
+
+  SyntheticSequenceOptions whole = SmallSequence("naked", "clean");
+  whole.poses.poses = {truth.pose};
+  whole.poses.translations = {truth.translation};
+  const FramePose with_pull =
+      fit(whole, tilted, options.unseen_legs_upright_weight, &hold);
+  EXPECT_EQ(std::min(hold[1], hold[2]), 0.0) << "the legs should be in view";
+  const FramePose without_pull = fit(whole, tilted, 0.0, &hold);
+  EXPECT_EQ(with_pull.pose, without_pull.pose);
+  EXPECT_EQ(with_pull.translation, without_pull.translation);
+}
+
 }  // namespace
 }  // namespace pina

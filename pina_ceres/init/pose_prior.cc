@@ -135,4 +135,43 @@ bool JointHoldCost::Evaluate(double const* const* parameters,
   return true;
 }
 
+namespace {
+
+// [v]_x: the matrix of the cross product v x .
+Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d skew;
+  skew << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return skew;
+}
+
+}  // namespace
+
+bool UprightCost::Evaluate(double const* const* parameters,
+                           double* residuals,
+                           double** jacobians) const {
+  const Eigen::Map<const Eigen::Vector3d> root(parameters[0]);
+  const Eigen::Matrix3d rotation = AxisAngleToRotation(root.data());
+  const Eigen::Vector3d turned = rotation * body_up_;
+  Eigen::Map<Eigen::Vector3d> residual(residuals);
+  residual = weight_ * (turned - world_up_);
+  if (jacobians == nullptr || jacobians[0] == nullptr) return true;
+  Eigen::Map<Eigen::Matrix<double, 3, kNumPoseParameters, Eigen::RowMajor>>
+      jacobian(jacobians[0]);
+  jacobian.setZero();
+  // d(R(w) a)/dw = -R [a]_x J_r(w), J_r the right Jacobian of SO(3).
+  const double angle = root.norm();
+  Eigen::Matrix3d right_jacobian = Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d hat = Skew(root);
+  if (angle > 1e-8) {
+    right_jacobian +=
+        -(1 - std::cos(angle)) / (angle * angle) * hat +
+        (angle - std::sin(angle)) / (angle * angle * angle) * hat * hat;
+  } else {
+    right_jacobian += -0.5 * hat;
+  }
+  jacobian.leftCols<3>() =
+      -weight_ * rotation * Skew(body_up_) * right_jacobian;
+  return true;
+}
+
 }  // namespace pina

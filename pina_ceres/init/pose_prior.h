@@ -15,12 +15,16 @@
 //     pass), w_j large only for joints the camera cannot see, so a hidden arm
 //     follows the sequence instead of drifting into the torso's points or
 //     snapping to the natural pose.
-// The global orientation (joint 0) is free. Analytic Jacobians (diagonal).
+//   * an upright pull for a body whose legs the camera does not see (a close
+//     camera framing the upper body): the unseen legs stay at the prior,
+//     standing, so the pelvis does not tilt for free (UprightCost).
+// The global orientation (joint 0) is otherwise free. Analytic Jacobians.
 #ifndef PINA_CERES_INIT_POSE_PRIOR_H_
 #define PINA_CERES_INIT_POSE_PRIOR_H_
 
 #include <ceres/sized_cost_function.h>
 
+#include <Eigen/Core>
 #include <array>
 
 #include "pina_ceres/body/skeleton.h"
@@ -88,6 +92,27 @@ class JointHoldCost : public ceres::SizedCostFunction<kNumBodyPoseParameters,
 
  private:
   std::array<double, kNumJoints> weights_;
+};
+
+// r = weight * (R(root) * body_up - world_up): the body's up axis (its rest
+// pose's vertical, +y for SMPL) turned by the global orientation, against the
+// world's up direction (unit). Zero for any turn about the vertical, so it
+// pulls only the tilt. Parameter block: pose (72; only the root is used).
+class UprightCost : public ceres::SizedCostFunction<3, kNumPoseParameters> {
+ public:
+  UprightCost(double weight,
+              const Eigen::Vector3d& body_up,
+              const Eigen::Vector3d& world_up)
+      : weight_(weight), body_up_(body_up), world_up_(world_up) {}
+
+  bool Evaluate(double const* const* parameters,
+                double* residuals,
+                double** jacobians) const override;
+
+ private:
+  double weight_;
+  Eigen::Vector3d body_up_;
+  Eigen::Vector3d world_up_;
 };
 
 }  // namespace pina

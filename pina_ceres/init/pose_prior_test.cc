@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include "tests/test_util.h"
 
 namespace pina {
@@ -64,6 +66,41 @@ TEST(JointHoldCost, PullsOnlyWeightedJointsTowardsTheReference) {
   const JointHoldCost graded(weights);
   ExpectJacobiansMatchCentralDifferences(
       graded, {reference.data(), pose.data()}, 1e-6, 1e-8);
+}
+
+TEST(UprightCost, PullsOnlyTheTiltAndMatchesNumericDerivatives) {
+  const Eigen::Vector3d world_up = Eigen::Vector3d(0.1, -1.0, 0.2).normalized();
+  // The rest body's up (+y) turned onto world_up: any extra turn about
+  // world_up costs nothing, a tilt does.
+  const Eigen::Quaterniond onto =
+      Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitY(), world_up);
+  const UprightCost cost(0.5, Eigen::Vector3d::UnitY(), world_up);
+  PoseVector pose = NaturalPose();
+  Eigen::Vector3d residuals;
+  const double* parameters[] = {pose.data()};
+  for (const double yaw : {0.0, 1.0, 2.5}) {
+    const Eigen::AngleAxisd root(Eigen::AngleAxisd(yaw, world_up) *
+                                 onto.toRotationMatrix());
+    pose.head<3>() = root.angle() * root.axis();
+    ASSERT_TRUE(cost.Evaluate(parameters, residuals.data(), nullptr));
+    EXPECT_LT(residuals.norm(), 1e-12) << yaw;
+  }
+  const Eigen::Vector3d across = world_up.cross(Eigen::Vector3d::UnitX());
+  const Eigen::AngleAxisd tilted(Eigen::AngleAxisd(0.2, across.normalized()) *
+                                 onto.toRotationMatrix());
+  pose.head<3>() = tilted.angle() * tilted.axis();
+  ASSERT_TRUE(cost.Evaluate(parameters, residuals.data(), nullptr));
+  EXPECT_NEAR(residuals.norm(), 0.5 * 2 * std::sin(0.1), 1e-9);
+
+  // Analytic against central differences, away from and at the identity.
+  for (const Eigen::Vector3d& root : {Eigen::Vector3d(0.3, -1.2, 0.7),
+                                      Eigen::Vector3d(0, 0, 0),
+                                      Eigen::Vector3d(1e-9, 0, 0),
+                                      Eigen::Vector3d(2.9, 0.4, -0.1)}) {
+    pose.head<3>() = root;
+    pose.tail<kNumBodyPoseParameters>().setConstant(0.1);
+    ExpectJacobiansMatchCentralDifferences(cost, {pose.data()}, 1e-6, 1e-6);
+  }
 }
 
 }  // namespace
