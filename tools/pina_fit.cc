@@ -96,6 +96,13 @@ DEFINE_int32(normal_points,
 DEFINE_int32(off_surface_points,
              pina::JointFitOptions().off_surface_points,
              "Off-surface points per frame and round.");
+DEFINE_int32(free_space_points,
+             pina::JointFitOptions().free_space_points,
+             "Free-space points per frame and round: points near the person "
+             "that the camera saw through, where the avatar must be empty.");
+DEFINE_double(free_space_weight,
+              pina::JointFitOptions().free_space_weight,
+              "Weight of the free-space term; 0: off.");
 DEFINE_int32(network_iterations,
              pina::JointFitOptions().network_iterations,
              "L-BFGS iterations of the networks per round.");
@@ -207,6 +214,8 @@ JointFitOptions FitOptionsFromFlags() {
   options.surface_points = FLAGS_surface_points;
   options.normal_points = FLAGS_normal_points;
   options.off_surface_points = FLAGS_off_surface_points;
+  options.free_space_points = FLAGS_free_space_points;
+  options.free_space_weight = FLAGS_free_space_weight;
   options.network_iterations = FLAGS_network_iterations;
   options.pose_iterations = FLAGS_pose_iterations;
   options.frames_per_round = FLAGS_frames_per_round;
@@ -446,9 +455,12 @@ int Run() {
                    "must be >= 0");
   PINA_INPUT_CHECK(FLAGS_surface_points > 0 && FLAGS_normal_points >= 0 &&
                        FLAGS_off_surface_points >= 0 &&
+                       FLAGS_free_space_points >= 0 &&
                        FLAGS_init_max_points > 0,
                    "point counts must be positive");
   PINA_INPUT_CHECK(FLAGS_mesh_every >= 0, "--mesh_every must be >= 0");
+  PINA_INPUT_CHECK(FLAGS_free_space_weight >= 0,
+                   "--free_space_weight must be >= 0");
   // Validated before the fit, used for the outputs after it.
   const MiseOptions mise = MiseOptionsFromFlags();
   // Resuming: the checkpoint, and the initial poses of the run it continues
@@ -498,6 +510,7 @@ int Run() {
                                          prepared[f].points,
                                          prepared[f].normals,
                                          world_from_cam);
+    observations[f].camera = FitCamera{sequence.camera, cam_from_world};
   }
   RequirePersonPoints(sequence, prepared);  // Before any output.
   const JointFitOptions fit_options = FitOptionsFromFlags();

@@ -18,6 +18,7 @@
 
 #include "cost_functions/canonical_terms.h"
 #include "cost_functions/deformed_sdf_terms.h"
+#include "cost_functions/one_sided_term.h"
 #include "cost_functions/pose_residuals.h"
 #include "cost_functions/residual_term_cost_function.h"
 #include "pina_ceres/deform/canonical_skeleton.h"
@@ -155,11 +156,23 @@ struct FrameSamples {
   Eigen::Matrix3Xd off_points;
   Eigen::VectorXd off_body_sdf;
   Eigen::Matrix3Xd eikonal_points;
+  Eigen::Matrix3Xd free_points;
+};
+
+// What a frame's free-space samples are drawn from: its map and the
+// observations' occupancy at free_space_min_observation_distance.
+struct FreeSpaceView {
+  FreeSpaceView(const FitObservation& frame, const JointFitOptions& options)
+      : map(frame.points, *frame.camera, options.free_space_cell_size),
+        occupancy(frame.points, options.free_space_min_observation_distance) {}
+  FreeSpaceMap map;
+  OccupancyGrid occupancy;
 };
 
 FrameSamples DrawSamples(const AvatarContext& context,
                          const FitObservation& frame,
                          const OccupancyGrid& occupancy,
+                         const FreeSpaceView* free_space,
                          const PoseVector& pose,
                          const Eigen::Vector3d& translation,
                          const JointFitOptions& options,
@@ -222,6 +235,34 @@ FrameSamples DrawSamples(const AvatarContext& context,
         context.canonical_mesh.vertices[vertices[i]] +
         Eigen::Vector3d(jitter(*random), jitter(*random), jitter(*random));
   }
+
+  // Free space: around observed points (the surface seen) and proxy vertices
+  // (the body, e.g. a hand whose wrongly grown surface is seen through).
+  if (free_space != nullptr && options.free_space_points > 0 &&
+      options.free_space_weight > 0) {
+    const int per_source = options.free_space_points;
+    const std::vector<int> observed =
+        SampleIndices(num_points, per_source, random);
+    const std::vector<int> proxy_vertices =
+        SampleIndices(proxy.num_vertices(), per_source, random);
+    Eigen::Matrix3Xd anchors(3, observed.size() + proxy_vertices.size());
+    for (size_t i = 0; i < observed.size(); ++i) {
+      anchors.col(i) = frame.points.col(observed[i]);
+    }
+    for (size_t i = 0; i < proxy_vertices.size(); ++i) {
+      anchors.col(observed.size() + i) = proxy.vertices[proxy_vertices[i]];
+    }
+    samples.free_points = SampleFreeSpace(
+        free_space->map,
+        anchors,
+        options.free_space_points,
+        options.free_space_sigma,
+        options.free_space_depth_margin,
+        [&](const Eigen::Vector3d& point) {
+          return !free_space->occupancy.Near(point);
+        },
+        random);
+  }
   return samples;
 }
 
@@ -232,8 +273,10 @@ struct FrameTerms {
   std::unique_ptr<SurfaceNormalTerm> normal;
   std::unique_ptr<OffSurfaceSdfTerm> off_surface;
   std::unique_ptr<EikonalTerm> eikonal;
+  // One-sided OffSurfaceSdfTerm: SDF >= free_space_margin.
+  std::unique_ptr<OneSidedTerm> free_space;
   std::unique_ptr<ceres::LossFunction> surface_loss, normal_loss, off_loss,
-      eikonal_loss;
+      eikonal_loss, free_loss;
 };
 
 // lambda |r| / n for |r| >> scale (SoftLOneLoss: 1/2 rho(r^2) ~ scale |r|).
@@ -255,6 +298,7 @@ FrameTerms MakeFrameTerms(const AvatarContext& context,
   const int num_normals = static_cast<int>(samples.normal_points.cols());
   const int num_off = static_cast<int>(samples.off_points.cols());
   const int num_eikonal = static_cast<int>(samples.eikonal_points.cols());
+  const int num_free = static_cast<int>(samples.free_points.cols());
   terms.surface = std::make_unique<OnSurfaceSdfTerm>(
       context.model, std::move(samples.surface_points), 1.0);
   terms.surface_loss =
@@ -276,6 +320,16 @@ FrameTerms MakeFrameTerms(const AvatarContext& context,
                                             1.0);
     terms.off_loss =
         MeanL1Loss(options.off_surface_weight, options.sdf_loss_scale, num_off);
+  }
+  if (num_free > 0 && options.free_space_weight > 0) {
+    terms.free_space =
+        std::make_unique<OneSidedTerm>(std::make_unique<OffSurfaceSdfTerm>(
+            context.model,
+            std::move(samples.free_points),
+            Eigen::VectorXd::Constant(num_free, options.free_space_margin),
+            1.0));
+    terms.free_loss =
+        MeanL1Loss(options.free_space_weight, options.sdf_loss_scale, num_free);
   }
   if (num_eikonal > 0 && options.eikonal_weight > 0) {
     terms.eikonal = std::make_unique<EikonalTerm>(
@@ -519,6 +573,11 @@ void CheckFitInputs(const std::vector<FitObservation>& frames,
                      ": points and normals differ in number");
   }
   CHECK_GT(options.surface_points, 0);
+  PINA_INPUT_CHECK(options.free_space_points >= 0 &&
+                       options.free_space_weight >= 0.0 &&
+                       options.free_space_cell_size > 0.0,
+                   "free space: points and weight >= 0 and a positive cell "
+                   "size expected");
   const SkinningPriorOptions& prior = options.skinning_prior;
   PINA_INPUT_CHECK(prior.weight >= 0.0 && prior.smoothness_weight >= 0.0 &&
                        prior.smoothness_sigma > 0.0 && prior.box_points >= 0 &&
@@ -611,6 +670,7 @@ void PoseStep(const std::vector<int>& batch,
     const int f = batch[k];
     add_term(terms[k].surface.get(), terms[k].surface_loss.get(), f);
     add_term(terms[k].off_surface.get(), terms[k].off_loss.get(), f);
+    add_term(terms[k].free_space.get(), terms[k].free_loss.get(), f);
     if (options.pose_step_normals) {
       add_term(terms[k].normal.get(), terms[k].normal_loss.get(), f);
     }
@@ -689,6 +749,10 @@ void NetworkStep(const AvatarContext& context,
       objective.AddTerm(
           "off_surface", t.off_surface.get(), blocks, t.off_loss.get());
     }
+    if (t.free_space) {
+      objective.AddTerm(
+          "free_space", t.free_space.get(), blocks, t.free_loss.get());
+    }
     if (t.eikonal) {
       objective.AddTerm("eikonal", t.eikonal.get(), {0}, t.eikonal_loss.get());
     }
@@ -752,6 +816,14 @@ JointFitResult RunRounds(const AvatarContext& context,
     occupancy.emplace_back(frame.points,
                            options.off_surface_min_observation_distance);
   }
+  std::vector<std::unique_ptr<FreeSpaceView>> free_space(num_frames);
+  if (options.free_space_points > 0 && options.free_space_weight > 0) {
+    for (int f = 0; f < num_frames; ++f) {
+      if (frames[f].camera.has_value()) {
+        free_space[f] = std::make_unique<FreeSpaceView>(frames[f], options);
+      }
+    }
+  }
   // The skinning prior's field, solved once per call (deterministic, so a
   // resumed fit solves the same one).
   const SkinningPriorOptions& prior_options = options.skinning_prior;
@@ -784,6 +856,7 @@ JointFitResult RunRounds(const AvatarContext& context,
                                      DrawSamples(context,
                                                  frames[f],
                                                  occupancy[f],
+                                                 free_space[f].get(),
                                                  state.poses.poses[f],
                                                  state.poses.translations[f],
                                                  options,
@@ -795,6 +868,7 @@ JointFitResult RunRounds(const AvatarContext& context,
            std::initializer_list<const ResidualTerm*>{t.surface.get(),
                                                       t.normal.get(),
                                                       t.off_surface.get(),
+                                                      t.free_space.get(),
                                                       t.eikonal.get()}) {
         if (term != nullptr) batch.num_samples += term->num_samples();
       }

@@ -11,6 +11,9 @@
 //                                   body and from the observations (eq. 10)
 //   lambda_eik (|grad f_sdf(x_c)| - 1)^2   canonical body points jittered by
 //                                   eikonal_sigma, conditioned on p_i (eq. 11)
+//   lambda_free |min(SDF(x_d) - m, 0)|  points the camera saw through, near
+//                                   the person (fit/free_space.h; not in the
+//                                   paper; frames with a camera only)
 //   lambda_skin |w(x_c) - w_diffused(x_c)|^2  the skinning prior for clothing
 //                                   off the body (fit/skinning_prior.h; not in
 //                                   the paper; off by default)
@@ -58,12 +61,14 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "pina_ceres/body/body_model.h"
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/fit/avatar.h"
+#include "pina_ceres/fit/free_space.h"
 #include "pina_ceres/fit/pretrain.h"
 #include "pina_ceres/fit/skinning_prior.h"
 
@@ -74,6 +79,9 @@ struct FitObservation {
   std::string name;          // For messages (the depth file).
   Eigen::Matrix3Xd points;   // Metres.
   Eigen::Matrix3Xd normals;  // Unit, facing the camera.
+  // The camera the points were seen with; without it (e.g. points sampled all
+  // round a mesh) the frame has no free-space samples.
+  std::optional<FitCamera> camera;
 };
 
 // Camera-frame points and normals (data/prepared_frame.h) moved to the world
@@ -98,6 +106,19 @@ struct JointFitOptions {
   double off_surface_min_body_distance = 0.08;
   double off_surface_min_observation_distance = 0.04;
   double eikonal_sigma = 0.05;
+  // Free-space points: observed points and posed proxy vertices displaced by
+  // N(0, free_space_sigma^2), kept when the camera saw through them by at
+  // least free_space_depth_margin (FreeSpaceMap, cells of
+  // free_space_cell_size) and they are at least
+  // free_space_min_observation_distance from every observed point; their SDF
+  // must be at least free_space_margin (half that distance: the surface the
+  // camera saw is the nearest one, give or take the depth noise).
+  int free_space_points = 200;
+  double free_space_sigma = 0.05;
+  double free_space_depth_margin = 0.02;
+  double free_space_min_observation_distance = 0.02;
+  double free_space_cell_size = 0.015;
+  double free_space_margin = 0.01;
   // Term weights (lambda above). lambda_n 0.1 as in the public PINA-family
   // code (IMPLEMENTATION_NOTES.md); the paper states no lambda_off. That code's
   // lambda_eik 0.5 (with Adam) held the field back here: in joint_fit_test's
@@ -107,6 +128,7 @@ struct JointFitOptions {
   double normal_weight = 0.1;
   double off_surface_weight = 0.1;
   double eikonal_weight = 0.1;
+  double free_space_weight = 1.0;
   // SoftLOneLoss scales (metres; unit-free for normals): quadratic below,
   // L1 above.
   double sdf_loss_scale = 0.003;

@@ -47,6 +47,20 @@ std::vector<std::pair<std::string, std::string>> CheckpointedOptions(
       {"off_surface_min_observation_distance",
        Exact(options.off_surface_min_observation_distance)},
       {"eikonal_sigma", Exact(options.eikonal_sigma)},
+      {"free_space",
+       StrCat(options.free_space_points,
+              ',',
+              Exact(options.free_space_sigma),
+              ',',
+              Exact(options.free_space_depth_margin),
+              ',',
+              Exact(options.free_space_min_observation_distance),
+              ',',
+              Exact(options.free_space_cell_size),
+              ',',
+              Exact(options.free_space_margin),
+              ',',
+              Exact(options.free_space_weight))},
       {"sdf_weight", Exact(options.sdf_weight)},
       {"normal_weight", Exact(options.normal_weight)},
       {"off_surface_weight", Exact(options.off_surface_weight)},
@@ -105,6 +119,19 @@ uint64_t ObservationsFingerprint(const std::vector<FitObservation>& frames) {
     add(&count, sizeof(count));
     add(frame.points.data(), sizeof(double) * frame.points.size());
     add(frame.normals.data(), sizeof(double) * frame.normals.size());
+    // The camera decides the free-space samples.
+    if (frame.camera.has_value()) {
+      const CameraIntrinsics& k = frame.camera->intrinsics;
+      const double intrinsics[] = {static_cast<double>(k.width),
+                                   static_cast<double>(k.height),
+                                   k.fx,
+                                   k.fy,
+                                   k.cx,
+                                   k.cy};
+      add(intrinsics, sizeof(intrinsics));
+      const Eigen::Matrix4d pose = frame.camera->cam_from_world.matrix();
+      add(pose.data(), sizeof(double) * 16);
+    }
   }
   return hash;
 }

@@ -7,7 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <map>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "cost_functions/deformed_sdf_terms.h"
@@ -144,6 +146,26 @@ PoseSequence TouchingPoses() {
   return poses;
 }
 
+// A camera 3 m in front of the subject (which faces +z), at hip height,
+// looking back along -z: the demo's 320 x 288 intrinsics.
+FitCamera FrontCamera() {
+  FitCamera camera;
+  camera.intrinsics.width = 320;
+  camera.intrinsics.height = 288;
+  camera.intrinsics.fx = camera.intrinsics.fy = 252.0;
+  camera.intrinsics.cx = 159.5;
+  camera.intrinsics.cy = 143.5;
+  // Camera x = world x, y = -world y, z = -world z; centre (0, 0, 3).
+  Eigen::Isometry3d cam_from_world = Eigen::Isometry3d::Identity();
+  cam_from_world.linear() = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
+  cam_from_world.translation() =
+      -(cam_from_world.linear() * Eigen::Vector3d(0.0, 0.0, 3.0));
+  camera.cam_from_world = cam_from_world;
+  return camera;
+}
+
+// Points all round the posed skirt (the on-surface term sees every side),
+// with the front camera for the free-space samples.
 std::vector<FitObservation> SkirtObservations(const PoseSequence& poses) {
   std::vector<FitObservation> frames;
   for (int f = 0; f < poses.num_frames(); ++f) {
@@ -154,6 +176,7 @@ std::vector<FitObservation> SkirtObservations(const PoseSequence& poses) {
                                         samples.points,
                                         samples.normals,
                                         Eigen::Isometry3d::Identity()));
+    frames.back().camera = FrontCamera();
   }
   return frames;
 }
@@ -269,35 +292,47 @@ double HandWeightAtRoots(const Avatar& avatar,
 }
 
 // A short stage 2 (poses fixed at the truth) on three frames of the skirt, in
-// two of which the right hand touches its side: the hem's weights stay with
-// the pelvis, hips, spine1 and knees, none with the arms. (Measured, 2 rounds
-// of 30 iterations: without the prior the hem is as good, lower body >=
-// 0.99999 and arms <= 1e-23 at every hem point; the network, pretrained on the
-// body surface, extrapolates the lower body's weights down to the hem. The
-// skirt points the hand touches are the failure: their canonical
-// correspondences lie at the canonical hand, where the network's and the
-// diffused weights are the hand's, so they follow the hand with or without
-// the prior: mean arm weight at those roots 0.78-0.86 without it, 0.90 with
-// 0.1, 0.80-1.0 with 1 (on 1 or 2 threads); it is logged.)
+// two of which the right hand touches its side, with the prior at 0.1 and the
+// free-space term on (the front camera).
+const JointFitResult& TouchedSkirtFit() {
+  static const JointFitResult* result = [] {
+    const PoseSequence poses = TouchingPoses();
+    JointFitOptions options;
+    options.surface_points = 400;
+    options.normal_points = 100;
+    options.off_surface_points = 100;
+    options.eikonal_points = 100;
+    options.free_space_points = 100;
+    options.num_evaluation_points = 300;
+    options.optimize_poses = false;
+    options.max_rounds = 1;
+    options.network_iterations = 20;
+    options.skinning_prior.weight = 0.1;
+    return new JointFitResult(FitAvatarToFrames(
+        Body(), PretrainedAvatar(), SkirtObservations(poses), poses, options));
+  }();
+  return *result;
+}
+
+// The hem's weights stay with the pelvis, hips, spine1 and knees, none with
+// the arms. (Measured, 2 rounds of 30 iterations: without the prior the hem
+// is as good, lower body >= 0.99999 and arms <= 1e-23 at every hem point; the
+// network, pretrained on the body surface, extrapolates the lower body's
+// weights down to the hem. The skirt points the hand touches are the failure:
+// their canonical correspondences lie at the canonical hand, where the
+// network's and the diffused weights are the hand's, so they follow the hand
+// with or without the prior: mean arm weight at those roots 0.78-0.86 without
+// it, 0.90 with 0.1, 0.80-1.0 with 1 (on 1 or 2 threads); with the
+// free-space term too, 0.83 without it and 0.88 with it in this one round
+// (BENCHMARKS.md: it removes most of the surface grown there in longer fits,
+// not the choice of those roots); it is logged.)
 TEST(SkinningPrior, SkirtHemKeepsThePelvisAndThighWeightsWhenAHandTouchesIt) {
   const PoseSequence poses = TouchingPoses();
   // The hand touches the skirt in frame 0 (and 1, the same pose but for the
   // walk's phase).
   const Eigen::Matrix3Xd touched = SkirtPointsNearTheHand(poses, 0, 0.05);
   ASSERT_GT(touched.cols(), 20);
-  const std::vector<FitObservation> frames = SkirtObservations(poses);
-  JointFitOptions options;
-  options.surface_points = 400;
-  options.normal_points = 100;
-  options.off_surface_points = 100;
-  options.eikonal_points = 100;
-  options.num_evaluation_points = 300;
-  options.optimize_poses = false;
-  options.max_rounds = 1;
-  options.network_iterations = 20;
-  options.skinning_prior.weight = 0.1;
-  const JointFitResult result =
-      FitAvatarToFrames(Body(), PretrainedAvatar(), frames, poses, options);
+  const JointFitResult& result = TouchedSkirtFit();
   const HemWeights hem = MeasureHem(result.avatar);
   EXPECT_GT(hem.min_lower_body, 0.9);
   EXPECT_LT(hem.max_hands, 0.05);
@@ -311,6 +346,47 @@ TEST(SkinningPrior, SkirtHemKeepsThePelvisAndThighWeightsWhenAHandTouchesIt) {
             << num_roots << " skirt points the hand touches: " << at_roots
             << "; " << result.seconds << " s";
   RecordProperty("arm_weight_at_touched_skirt", std::to_string(at_roots));
+}
+
+// Undirected edges of `mesh` with one face (boundary) and with more than two
+// (non-manifold).
+void CountOpenEdges(const TriangleMesh& mesh,
+                    int* boundary,
+                    int* non_manifold) {
+  std::map<std::pair<int, int>, int> uses;
+  for (const Eigen::Vector3i& face : mesh.faces) {
+    for (int c = 0; c < 3; ++c) {
+      const int a = face[c], b = face[(c + 1) % 3];
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  }
+  *boundary = 0;
+  *non_manifold = 0;
+  for (const auto& [edge, count] : uses) {
+    *boundary += count == 1 ? 1 : 0;
+    *non_manifold += count > 2 ? 1 : 0;
+  }
+}
+
+// The skirt avatar posed in a motion it was not fitted on (a squat): every
+// posed mesh is one closed, edge-manifold surface (the canonical MISE mesh is,
+// and forward skinning moves vertices only), with the skirt still hanging
+// below the hips (the hem has vertices).
+TEST(SkinningPrior, SkirtPosedInAnUnseenSquatIsClosed) {
+  const Avatar& avatar = TouchedSkirtFit().avatar;
+  const PoseSequence squat = MakeProceduralMotion("squat", 3);
+  MiseOptions mise;
+  mise.base_resolution = 24;
+  mise.num_upsampling_steps = 2;
+  for (int f = 0; f < squat.num_frames(); ++f) {
+    const TriangleMesh mesh = PosedAvatarMesh(
+        avatar, Body(), squat.poses[f], squat.translations[f], mise);
+    ASSERT_GT(mesh.faces.size(), 1000u) << f;
+    int boundary = 0, non_manifold = 0;
+    CountOpenEdges(mesh, &boundary, &non_manifold);
+    EXPECT_EQ(boundary, 0) << "frame " << f;
+    EXPECT_EQ(non_manifold, 0) << "frame " << f;
+  }
 }
 
 }  // namespace
