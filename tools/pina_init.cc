@@ -86,9 +86,10 @@ DEFINE_double(shape_prior_weight,
               "0.001) for clean depth of a naked subject.");
 DEFINE_double(unseen_legs_upright_weight,
               pina::BodyFitOptions().unseen_legs_upright_weight,
-              "When neither leg is in view (a close camera), the pelvis is "
-              "pulled upright with this weight (per radian of tilt, about); "
-              "0 turns it off.");
+              "When neither leg is in view (a close camera), pull the pelvis "
+              "upright with this weight (per radian of tilt, about; 0.02 "
+              "to 0.1 tried); 0, the default, leaves it free. "
+              "BENCHMARKS.md (issue 10) has its effect and its risk.");
 DEFINE_bool(personal_body,
             true,
             "Fit a personal body beyond the shape coefficients (bone lengths, "

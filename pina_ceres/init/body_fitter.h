@@ -126,10 +126,13 @@ struct BodyFitOptions {
   // hips' subtrees unseen (their hold weights), the root's tilt from the
   // vertical is pulled with unseen_legs_upright_weight (per unit of
   // |R up - up|, about per radian) x the smaller of the two hips' hold
-  // weights / occluded_hold_weight (UprightCost). Without it the pelvis
-  // tilts for free (the unseen legs follow it and the spine compensates).
-  // 0: off.
-  double unseen_legs_upright_weight = 0.05;
+  // weights / occluded_hold_weight (UprightCost), so the pelvis does not tilt
+  // for free (the unseen legs follow it and the spine compensates). Off (0)
+  // by default: on four close-camera sequences every weight tried (0.02,
+  // 0.05, 0.1) improved the frames it tracked (close camera at 640 x 576:
+  // 47.7 -> 27.1 mm on the joints in view at 0.05) but flipped front and
+  // back on another sequence (BENCHMARKS.md, issue 10, stop 13).
+  double unseen_legs_upright_weight = 0.0;
 
   // Schedule.
   int num_yaw_candidates = 8;

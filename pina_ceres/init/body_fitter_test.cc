@@ -505,13 +505,14 @@ TEST(BodyFitter, HeldArmStaysAtTheReferenceAndDriftsWithoutTheHold) {
 // describe: the legs are out of view (their hold weights are full) and a fit
 // from the root pitched forward by 10 degrees ends upright with the pull. A
 // single frame's torso already holds the tilt (0.8 degrees without the pull,
-// measured): the free tilt the pull removes builds up over a sequence whose
-// shape is fitted to half a body (BENCHMARKS.md, issue 10: close camera 47.7
-// -> 27.1 mm on the joints in view). With the legs in view the pull is not
-// added at all: the fit is the same bit for bit.
+// 0.5 with it): the free tilt the pull removes builds up over a sequence
+// whose shape is fitted to half a body (BENCHMARKS.md, issue 10, stop 13). With
+// the legs in view the pull is not added at all: the fit is the same bit for
+// bit.
 TEST(BodyFitter, UnseenLegsKeepThePelvisUprightAndSeenLegsAreUntouched) {
   BodyFitOptions options = FastOptions();
   options.num_threads = 1;
+  options.unseen_legs_upright_weight = 0.02;  // Off by default.
   const auto fit = [&](const SyntheticSequenceOptions& sequence,
                        const FramePose& start,
                        double weight,
@@ -556,9 +557,17 @@ TEST(BodyFitter, UnseenLegsKeepThePelvisUprightAndSeenLegsAreUntouched) {
       fit(close, tilted, options.unseen_legs_upright_weight, &hold);
   EXPECT_GT(std::min(hold[1], hold[2]), 0.5 * options.occluded_hold_weight)
       << "the legs should be out of view";
+  const FramePose free = fit(close, tilted, 0.0, &hold);
   const double tilt = JointAngle(upright.pose, truth.pose, 0);
-  std::printf("close camera: root %.2f deg from the truth\n", tilt / kDegree);
+  const double free_tilt = JointAngle(free.pose, truth.pose, 0);
+  std::printf(
+      "close camera: root %.2f deg from the truth, %.2f without the "
+      "pull\n",
+      tilt / kDegree,
+      free_tilt / kDegree);
+  // Measured: 0.46 and 0.78 degrees.
   EXPECT_LT(tilt, 1 * kDegree);
+  EXPECT_LT(tilt, 0.75 * free_tilt);
 
   SyntheticSequenceOptions whole = SmallSequence("naked", "clean");
   whole.poses.poses = {truth.pose};
