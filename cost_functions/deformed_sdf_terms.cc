@@ -96,16 +96,17 @@ Roots FindRoots(const DeformedAvatarModel& model,
   const FieldSkinning skinning(field, frame.bones);
   Correspondences correspondences;
   if (model.search_grid != nullptr) {
-    const std::shared_ptr<const SkinningWeightGrid> grid =
-        model.search_grid->Get(*model.skinning, field.parameters());
+    // Shared by the frame's terms and ranges (blended once per pose).
+    const std::shared_ptr<const BlendedGridSkinning> blended =
+        model.search_grid->Blended(
+            *model.skinning, field.parameters(), frame.bones);
     CorrespondenceOptions search = model.search;
     // The grid only extrapolates outside its box: iterates leaving it are
     // dropped rather than converging to spurious roots there.
     if (search.canonical_box.isEmpty()) {
       search.canonical_box = model.search_grid->box();
     }
-    correspondences = SearchCorrespondences(
-        BlendedGridSkinning(*grid, frame.bones), deformed, search);
+    correspondences = SearchCorrespondences(*blended, deformed, search);
   } else {
     correspondences = SearchCorrespondences(skinning, deformed, model.search);
   }

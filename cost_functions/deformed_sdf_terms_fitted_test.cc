@@ -465,5 +465,48 @@ TEST(DeformedSdfTermsOnFittedSkinning, GridSearchFindsTheNetworkRoots) {
   EXPECT_EQ(cache->num_samplings(), 2);
 }
 
+// The terms of one frame, and all ranges of a term, share one blending of the
+// grid with the frame's bones; another pose is blended anew. The residuals are
+// those of a term that blends by itself (a fresh cache).
+TEST(DeformedSdfTermsOnFittedSkinning, TermsOfOneFrameShareOneBlending) {
+  Scene& scene = GetScene();
+  DeformedAvatarModel grid_model = scene.model;
+  auto cache = std::make_shared<NetworkSkinningGridCache>(
+      scene.model.search.canonical_box);
+  grid_model.search_grid = cache;
+  grid_model.newton_steps = 4;
+  const OnSurfaceSdfTerm surface(grid_model, scene.deformed, 1.0);
+  const OffSurfaceSdfTerm off_surface(
+      grid_model, scene.deformed, Eigen::VectorXd::Zero(kNumPoints), 1.0);
+  std::vector<double*> blocks = scene.Blocks();
+  Eigen::VectorXd surface_r(kNumPoints), off_r(kNumPoints);
+  ASSERT_TRUE(surface.Evaluate(
+      blocks.data(), 0, kNumPoints, surface_r.data(), nullptr, nullptr));
+  const int half = kNumPoints / 2;
+  ASSERT_TRUE(off_surface.Evaluate(
+      blocks.data(), 0, half, off_r.data(), nullptr, nullptr));
+  ASSERT_TRUE(off_surface.Evaluate(
+      blocks.data(), half, kNumPoints, off_r.data() + half, nullptr, nullptr));
+  EXPECT_EQ(cache->num_blendings(), 1);
+  EXPECT_EQ(cache->num_samplings(), 1);
+
+  DeformedAvatarModel own_model = grid_model;
+  own_model.search_grid = std::make_shared<NetworkSkinningGridCache>(
+      scene.model.search.canonical_box);
+  const OnSurfaceSdfTerm own(own_model, scene.deformed, 1.0);
+  Eigen::VectorXd own_r(kNumPoints);
+  ASSERT_TRUE(own.Evaluate(
+      blocks.data(), 0, kNumPoints, own_r.data(), nullptr, nullptr));
+  EXPECT_EQ((surface_r - own_r).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((off_r - own_r).cwiseAbs().maxCoeff(), 0.0);
+
+  PoseVector other_pose = scene.pose;
+  other_pose[5] += 0.05;
+  blocks[2] = other_pose.data();
+  ASSERT_TRUE(surface.Evaluate(
+      blocks.data(), 0, kNumPoints, surface_r.data(), nullptr, nullptr));
+  EXPECT_EQ(cache->num_blendings(), 2);
+}
+
 }  // namespace
 }  // namespace pina

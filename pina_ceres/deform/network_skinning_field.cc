@@ -50,8 +50,14 @@ NetworkSkinningGridCache::NetworkSkinningGridCache(
 
 std::shared_ptr<const SkinningWeightGrid> NetworkSkinningGridCache::Get(
     const SkinningNetwork& network, const double* parameters) const {
-  const int n = network.num_parameters();
   std::lock_guard<std::mutex> lock(mutex_);
+  return GetLocked(network, parameters);
+}
+
+const std::shared_ptr<const SkinningWeightGrid>&
+NetworkSkinningGridCache::GetLocked(const SkinningNetwork& network,
+                                    const double* parameters) const {
+  const int n = network.num_parameters();
   if (grid_ != nullptr && static_cast<int>(parameters_.size()) == n &&
       std::equal(parameters, parameters + n, parameters_.begin())) {
     return grid_;
@@ -61,12 +67,45 @@ std::shared_ptr<const SkinningWeightGrid> NetworkSkinningGridCache::Get(
       SkinningWeightGrid::Sample(field, box_, dims_));
   parameters_.assign(parameters, parameters + n);
   ++num_samplings_;
+  blended_.clear();  // Blendings of the previous grid.
   return grid_;
+}
+
+std::shared_ptr<const BlendedGridSkinning> NetworkSkinningGridCache::Blended(
+    const SkinningNetwork& network,
+    const double* parameters,
+    const BoneTransforms<double>& bones) const {
+  // Held while blending too: concurrent callers of one frame wait for its
+  // blending rather than each doing it (the blending itself is parallel).
+  std::lock_guard<std::mutex> lock(mutex_);
+  const std::shared_ptr<const SkinningWeightGrid>& grid =
+      GetLocked(network, parameters);
+  const auto same_bones =
+      [&](const std::shared_ptr<const BlendedGridSkinning>& blended) {
+        return blended->bones() == bones;
+      };
+  auto found = std::find_if(blended_.begin(), blended_.end(), same_bones);
+  if (found == blended_.end()) {
+    if (static_cast<int>(blended_.size()) == kMaxBlendedPoses) {
+      blended_.pop_back();
+    }
+    blended_.push_back(
+        std::make_shared<const BlendedGridSkinning>(*grid, bones));
+    ++num_blendings_;
+    found = blended_.end() - 1;
+  }
+  std::rotate(blended_.begin(), found, found + 1);  // Now the most recent.
+  return blended_.front();
 }
 
 int NetworkSkinningGridCache::num_samplings() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return num_samplings_;
+}
+
+int NetworkSkinningGridCache::num_blendings() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return num_blendings_;
 }
 
 void NetworkJacobiansToFieldGradients(const Eigen::MatrixXd& jacobians,

@@ -10,6 +10,7 @@
 #include <mutex>
 #include <vector>
 
+#include "pina_ceres/deform/forward_skinning.h"
 #include "pina_ceres/deform/skinning_field.h"
 #include "pina_ceres/field/skinning_network.h"
 
@@ -43,6 +44,11 @@ class NetworkSkinningField : public SkinningField {
 // the roots are then Newton-refined on the network itself, so the results are
 // roots of the network's field with its exact derivatives. Shared by the terms
 // of one avatar (DeformedAvatarModel::search_grid); thread safe.
+//
+// It also keeps the grid blended with the bones of the last few poses
+// (Blended()): the terms of one frame share its pose, and blending the 65,536
+// nodes cost as much as a frame's Broyden search (BENCHMARKS.md), so a frame
+// is blended once per evaluation point instead of once per term and range.
 class NetworkSkinningGridCache {
  public:
   // `box`: the canonical region searched (e.g. the canonical body box with a
@@ -56,18 +62,41 @@ class NetworkSkinningGridCache {
   std::shared_ptr<const SkinningWeightGrid> Get(const SkinningNetwork& network,
                                                 const double* parameters) const;
 
+  // The grid of Get(network, parameters) blended with `bones`: the cached
+  // blending when the grid is the same and the bones are equal to those of
+  // one of the last kMaxBlendedPoses calls, else a fresh one (which replaces
+  // the least recently used). Identical to BlendedGridSkinning(*Get(...),
+  // bones).
+  std::shared_ptr<const BlendedGridSkinning> Blended(
+      const SkinningNetwork& network,
+      const double* parameters,
+      const BoneTransforms<double>& bones) const;
+
+  // Poses whose blendings are kept: 4 MB each on the default grid. The terms
+  // evaluate frame after frame, so the frame at hand is the last one blended.
+  static constexpr int kMaxBlendedPoses = 4;
+
   const Eigen::AlignedBox3d& box() const { return box_; }
   const Eigen::Vector3i& dims() const { return dims_; }
   // Times the grid was (re)sampled.
   int num_samplings() const;
+  // Times a grid was blended with bones (Blended() without a cached one).
+  int num_blendings() const;
 
  private:
+  // Get() with mutex_ held.
+  const std::shared_ptr<const SkinningWeightGrid>& GetLocked(
+      const SkinningNetwork& network, const double* parameters) const;
+
   Eigen::AlignedBox3d box_;
   Eigen::Vector3i dims_;
   mutable std::mutex mutex_;
   mutable std::vector<double> parameters_;
   mutable std::shared_ptr<const SkinningWeightGrid> grid_;
   mutable int num_samplings_ = 0;
+  // Blendings of grid_, most recently used first.
+  mutable std::vector<std::shared_ptr<const BlendedGridSkinning>> blended_;
+  mutable int num_blendings_ = 0;
 };
 
 // The network's Jacobians (num_bones x 3N, dw/dx_c of point n in columns

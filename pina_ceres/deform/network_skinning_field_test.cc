@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <memory>
 #include <vector>
 
 #include "pina_ceres/util/parallel.h"
@@ -87,6 +89,70 @@ TEST(NetworkSkinningField, ConcurrentBatchesMatchOneCall) {
   });
   EXPECT_LT((parallel_weights - weights).norm(), 1e-12);
   EXPECT_LT((parallel_gradients - gradients).norm(), 1e-10);
+}
+
+// Bones of a made-up pose: a rotation about a random axis and a translation
+// per bone.
+BoneTransforms<double> RandomBones(uint64_t seed) {
+  const Eigen::MatrixXd random = RandomMatrix(6, kNumJoints, 0.5, seed);
+  BoneTransforms<double> bones;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const Eigen::Vector3d axis_angle = random.col(i).head<3>();
+    bones[i].leftCols<3>() =
+        Eigen::AngleAxisd(axis_angle.norm(), axis_angle.normalized())
+            .toRotationMatrix();
+    bones[i].col(3) = random.col(i).tail<3>();
+  }
+  return bones;
+}
+
+// Blended() keeps the blendings of the last poses of the current grid, each
+// equal to a fresh BlendedGridSkinning, and one per pose however many
+// threads ask for it at once.
+TEST(NetworkSkinningGridCache, BlendsEachPoseOnce) {
+  const SkinningNetwork network(SmallOptions());
+  std::vector<double> parameters(network.num_parameters());
+  network.Initialize(11, parameters.data());
+  const NetworkSkinningGridCache cache(
+      Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-1.0),
+                          Eigen::Vector3d::Constant(1.0)),
+      Eigen::Vector3i(8, 8, 4));
+  const BoneTransforms<double> bones = RandomBones(12);
+  const std::shared_ptr<const BlendedGridSkinning> first =
+      cache.Blended(network, parameters.data(), bones);
+  EXPECT_EQ(cache.Blended(network, parameters.data(), bones), first);
+  EXPECT_EQ(cache.num_blendings(), 1);
+  const Eigen::Matrix3Xd points = RandomMatrix(3, 30, 0.9, 13);
+  const BlendedGridSkinning fresh(*cache.Get(network, parameters.data()),
+                                  bones);
+  EXPECT_EQ((first->Deform(points) - fresh.Deform(points)).norm(), 0.0);
+
+  // Other poses, up to the cache's size, leave the first one cached.
+  for (int k = 1; k < NetworkSkinningGridCache::kMaxBlendedPoses; ++k) {
+    cache.Blended(network, parameters.data(), RandomBones(20 + k));
+  }
+  EXPECT_EQ(cache.num_blendings(), NetworkSkinningGridCache::kMaxBlendedPoses);
+  EXPECT_EQ(cache.Blended(network, parameters.data(), bones), first);
+  // One more evicts the least recently used (not `first`, just used).
+  cache.Blended(network, parameters.data(), RandomBones(30));
+  EXPECT_EQ(cache.Blended(network, parameters.data(), bones), first);
+  const int blendings = cache.num_blendings();
+
+  std::vector<std::shared_ptr<const BlendedGridSkinning>> concurrent(16);
+  const BoneTransforms<double> other = RandomBones(31);
+  ParallelFor(0, 16, [&](int64_t k) {
+    concurrent[k] = cache.Blended(network, parameters.data(), other);
+  });
+  EXPECT_EQ(cache.num_blendings(), blendings + 1);
+  for (const auto& blended : concurrent) EXPECT_EQ(blended, concurrent[0]);
+
+  // New parameters: a new grid, so new blendings.
+  parameters[0] += 0.1;
+  const std::shared_ptr<const BlendedGridSkinning> moved =
+      cache.Blended(network, parameters.data(), bones);
+  EXPECT_NE(moved, first);
+  EXPECT_EQ(cache.num_samplings(), 2);
+  EXPECT_GT((moved->Deform(points) - first->Deform(points)).norm(), 0.0);
 }
 
 TEST(NetworkSkinningField, EmptyBatch) {
