@@ -339,6 +339,89 @@ BENCHMARK(BM_SkinningJacobianBackward)
     ->ComputeStatistics("max", Max)
     ->Unit(benchmark::kMillisecond);
 
+// Forward passes without a backward pass, in double and in single precision,
+// on stage 2's layouts (pretrain.h's DefaultAvatarLayout): the shape network
+// 4 x 96 (skip at 2, 6 frequencies, pose conditioning) for its values (the
+// correspondence search's candidate scoring), the skinning network 3 x 64 for
+// its weights (the search grid's sampling) and for its weights and Jacobians
+// (the Newton steps on the roots). Args: pass (0 shape values, 1 skinning
+// weights, 2 skinning weights and Jacobians), precision (0 double, 1 single),
+// points, threads. Precision 2 is double with a workspace kept between calls
+// (the others allocate theirs per call, as the terms' forward-only passes do):
+// how much of the difference is allocation and page faults.
+void BM_StageTwoForward(benchmark::State& state) {
+  const int pass = static_cast<int>(state.range(0));
+  const Precision precision =
+      state.range(1) == 1 ? Precision::kSingle : Precision::kDouble;
+  const bool keep_workspace = state.range(1) == 2;
+  ShapeNetwork::Workspace shape_workspace;
+  SkinningNetwork::Workspace skinning_workspace;
+  const int num_points = static_cast<int>(state.range(2));
+  ShapeNetworkOptions shape_options;
+  shape_options.hidden_widths = {96, 96, 96, 96};
+  shape_options.skip_layers = {2};
+  const ShapeNetwork shape(shape_options);
+  SkinningNetworkOptions skinning_options;
+  skinning_options.hidden_widths = {64, 64, 64};
+  const SkinningNetwork skinning(skinning_options);
+  std::vector<double> shape_parameters(shape.num_parameters());
+  std::vector<double> skinning_parameters(skinning.num_parameters());
+  shape.InitializeGeometric(0.5, 1, shape_parameters.data());
+  skinning.Initialize(1, skinning_parameters.data());
+  const Eigen::MatrixXd points = RandomMatrix(3, num_points, 0.4, 3);
+  const Eigen::MatrixXd pose = RandomMatrix(kBodyPoseDim, 1, 0.2, 4);
+  Eigen::MatrixXd values, jacobians;
+  SetThreads(static_cast<int>(state.range(3)));
+  const auto run = [&] {
+    if (pass == 0) {
+      shape.Values(shape_parameters.data(),
+                   points,
+                   pose,
+                   &values,
+                   keep_workspace ? &shape_workspace : nullptr,
+                   precision);
+    } else if (pass == 1) {
+      skinning.Weights(skinning_parameters.data(),
+                       points,
+                       &values,
+                       keep_workspace ? &skinning_workspace : nullptr,
+                       precision);
+    } else {
+      skinning.WeightsAndJacobians(
+          skinning_parameters.data(),
+          points,
+          &values,
+          &jacobians,
+          keep_workspace ? &skinning_workspace : nullptr,
+          precision);
+    }
+    benchmark::DoNotOptimize(values.data());
+  };
+  run();  // Warm-up.
+  const WallClock wall;
+  for (auto _ : state) run();
+  const Mlp& mlp = pass == 0 ? shape.mlp() : skinning.mlp();
+  const PassFlops flops =
+      CountFlops(mlp, pass == 2 ? 3 : 0, 3, 0, /*inputs=*/false);
+  SetCounters(state, flops.forward * num_points, wall, num_points);
+  SetThreads(0);
+}
+void StageTwoArguments(benchmark::internal::Benchmark* benchmark) {
+  for (int pass : {0, 1, 2}) {
+    for (int precision : {0, 1, 2}) {
+      for (int threads : {1, 2}) {
+        benchmark->Args({pass, precision, 4096, threads});
+      }
+    }
+  }
+  benchmark->ArgNames({"pass", "precision", "points", "threads"});
+  benchmark->MeasureProcessCPUTime()
+      ->ComputeStatistics("min", Min)
+      ->ComputeStatistics("max", Max)
+      ->Unit(benchmark::kMillisecond);
+}
+BENCHMARK(BM_StageTwoForward)->Apply(StageTwoArguments);
+
 }  // namespace
 }  // namespace pina
 

@@ -9,8 +9,9 @@
 namespace pina {
 
 NetworkSkinningField::NetworkSkinningField(const SkinningNetwork& network,
-                                           const double* parameters)
-    : network_(network), parameters_(parameters) {
+                                           const double* parameters,
+                                           Precision precision)
+    : network_(network), parameters_(parameters), precision_(precision) {
   CHECK_EQ(network.num_bones(), kNumJoints)
       << "a SkinningField has one weight per SMPL joint";
   CHECK(parameters != nullptr);
@@ -29,13 +30,15 @@ void NetworkSkinningField::Evaluate(
   // The network takes dynamic matrices; a copy of 3 x N is negligible next to
   // the pass itself.
   const Eigen::MatrixXd x = points;
-  SkinningNetwork::Workspace workspace;
+  // No workspace: nothing follows backwards, and the pass without one reuses
+  // its buffers (mlp.h).
   if (gradients == nullptr) {
-    network_.Weights(parameters_, x, weights, &workspace);
+    network_.Weights(parameters_, x, weights, nullptr, precision_);
     return;
   }
   Eigen::MatrixXd jacobians;
-  network_.WeightsAndJacobians(parameters_, x, weights, &jacobians, &workspace);
+  network_.WeightsAndJacobians(
+      parameters_, x, weights, &jacobians, nullptr, precision_);
   NetworkJacobiansToFieldGradients(jacobians, gradients);
 }
 

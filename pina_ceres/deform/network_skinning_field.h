@@ -21,11 +21,14 @@ class NetworkSkinningField : public SkinningField {
   // Keeps references to `network` (num_bones() must be 24) and to its
   // `parameters` (network.num_parameters() values); both must outlive the
   // field and the parameters must not change while it is in use. Cheap to
-  // construct: make one per parameter vector.
+  // construct: make one per parameter vector. With Precision::kSingle the
+  // network passes run in float (mlp.h): for search grids and Newton starts
+  // that a double-precision refinement follows.
   NetworkSkinningField(const SkinningNetwork& network,
-                       const double* parameters);
+                       const double* parameters,
+                       Precision precision = Precision::kDouble);
 
-  // Thread safe: each call runs the network with its own workspace.
+  // Thread safe.
   void Evaluate(const Eigen::Ref<const Eigen::Matrix3Xd>& points,
                 Eigen::MatrixXd* weights,
                 Eigen::MatrixXd* gradients) const override;
@@ -36,6 +39,7 @@ class NetworkSkinningField : public SkinningField {
  private:
   const SkinningNetwork& network_;
   const double* parameters_;
+  Precision precision_;
 };
 
 // A voxel grid of the skinning network's weights (Fast-SNARF), resampled

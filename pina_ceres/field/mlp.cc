@@ -14,6 +14,9 @@ namespace {
 
 const double kInverseSqrt2 = 1.0 / std::sqrt(2.0);
 
+template <typename Scalar>
+using MatrixX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+
 // Runs body(c) for the chunks c = 0 .. num_chunks - 1, one thread each. One
 // chunk runs on the calling thread, so that Eigen's own GEMM threading
 // applies.
@@ -35,23 +38,154 @@ void RunChunks(int num_chunks, const Body& body) {
 // stage-1 pretraining (64 x 3 skinning network), only 45% of the elements
 // and 2-4% of the 8-element blocks are that far from the kink, and the
 // per-block test made the pass slower.
-void ApplySoftplus(
-    double beta, int n, int d, Eigen::MatrixXd* z, Eigen::MatrixXd* sigmoids) {
+template <typename Matrix>
+void ApplySoftplus(double beta, int n, int d, Matrix* z, Matrix* sigmoids) {
+  using Scalar = typename Matrix::Scalar;
+  const Scalar b = static_cast<Scalar>(beta);
+  const Scalar one = 1;
   auto values = z->leftCols(n).array();
   // exp(-beta z) overflows to +inf (or Eigen's clamp) for very negative z,
   // which correctly gives a sigmoid of 0.
   sigmoids->resize(z->rows(), n);
-  sigmoids->array() = (1.0 + (-beta * values).exp()).inverse();
+  sigmoids->array() = (one + (-b * values).exp()).inverse();
   // softplus(z) = max(z, 0) + log(1 + exp(-beta |z|)) / beta (no overflow),
   // and 1 + exp(-beta |z|) = 1 / max(s, 1 - s): one exp per element instead
   // of two (30% faster), absolute error ~1e-17 / beta.
   const auto all_sigmoids = sigmoids->array();
-  values = values.max(0.0) - all_sigmoids.max(1.0 - all_sigmoids).log() / beta;
+  values =
+      values.max(Scalar(0)) - all_sigmoids.max(one - all_sigmoids).log() / b;
   if (d == 0) return;
   for (int i = 0; i < n; ++i) {
     const auto s = sigmoids->col(i).array();
     for (int j = 0; j < d; ++j) z->col(n + i * d + j).array() *= s;
   }
+}
+
+// The layers of a forward pass over one chunk of points in precision Scalar:
+// inputs (input_dim x n) and, for d > 0, tangents (k x d n) give the
+// pre-activations [z | dz] of every layer, turned into [h | dh] in place in
+// the hidden layers' activations (with their sigmoids) and output_block (the
+// last layer). With keep_all, activations[l] and sigmoids[l] are layer l's
+// (what Backward needs); without, two activations and one sigmoid buffer
+// alternate (a pass without a backward: less memory to fill).
+template <typename Scalar>
+void ForwardLayers(const std::vector<Mlp::Layer>& layers,
+                   const MlpOptions& options,
+                   const Scalar* parameters,
+                   int d,
+                   const MatrixX<Scalar>& inputs,
+                   const MatrixX<Scalar>& tangents,
+                   bool keep_all,
+                   std::vector<MatrixX<Scalar>>* activations,
+                   std::vector<MatrixX<Scalar>>* sigmoids,
+                   MatrixX<Scalar>* output_block) {
+  const int num_layers = static_cast<int>(layers.size());
+  const int input_dim = options.input_dim;
+  const int n = static_cast<int>(inputs.cols());
+  const int dn = d * n;
+  const int k = d > 0 ? static_cast<int>(tangents.rows()) : 0;
+  const Scalar inverse_sqrt2 = static_cast<Scalar>(kInverseSqrt2);
+  activations->resize(keep_all ? num_layers - 1 : 2);
+  sigmoids->resize(keep_all ? num_layers - 1 : 1);
+  const auto activation = [&](int l) -> MatrixX<Scalar>& {
+    return (*activations)[keep_all ? l : l % 2];
+  };
+  for (int l = 0; l < num_layers; ++l) {
+    const Mlp::Layer& layer = layers[l];
+    const Eigen::Map<const MatrixX<Scalar>> weights(
+        parameters + layer.weight_offset, layer.out, layer.in);
+    const Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> bias(
+        parameters + layer.bias_offset, layer.out);
+    // Pre-activations [z | dz], turned into [h | dh] in place below.
+    MatrixX<Scalar>& z = l + 1 < num_layers ? activation(l) : *output_block;
+    z.resize(layer.out, n + dn);
+    if (l == 0) {
+      z.leftCols(n).noalias() = weights * inputs;
+      if (d > 0) {
+        z.rightCols(dn).noalias() = weights.leftCols(k) * tangents;
+      }
+    } else {
+      const MatrixX<Scalar>& previous = activation(l - 1);
+      if (!layer.skip_input) {
+        z.noalias() = weights * previous;
+      } else {
+        // [h, x] / sqrt(2) without building the concatenation.
+        const int hidden_rows = layer.in - input_dim;
+        z.noalias() =
+            inverse_sqrt2 * (weights.leftCols(hidden_rows) * previous);
+        z.leftCols(n).noalias() +=
+            inverse_sqrt2 * (weights.rightCols(input_dim) * inputs);
+        if (d > 0) {
+          z.rightCols(dn).noalias() +=
+              inverse_sqrt2 * (weights.middleCols(hidden_rows, k) * tangents);
+        }
+      }
+    }
+    z.leftCols(n).colwise() += bias;
+    if (l + 1 < num_layers) {
+      ApplySoftplus(
+          options.softplus_beta, n, d, &z, &(*sigmoids)[keep_all ? l : 0]);
+    }
+  }
+}
+
+// Scratch larger than this is released after the pass rather than kept.
+constexpr size_t kMaxKeptScratchBytes = size_t{64} << 20;
+
+// A forward pass without a backward (Forward* with a null workspace) in
+// precision Scalar over the chunk `ranges` of the batch: each thread keeps its
+// buffers (two alternating activations, one sigmoid buffer) between passes.
+// Fresh buffers of a batch's size come from mmap, and filling their pages
+// cost several times the arithmetic (BENCHMARKS.md, "Network passes").
+template <typename Scalar>
+void ForwardWithScratch(const std::vector<Mlp::Layer>& layers,
+                        const MlpOptions& options,
+                        const Scalar* parameters,
+                        const std::vector<std::pair<int, int>>& ranges,
+                        const Eigen::MatrixXd& inputs,
+                        const Eigen::MatrixXd& input_tangents,
+                        int d,
+                        Eigen::MatrixXd* outputs,
+                        Eigen::MatrixXd* output_tangents) {
+  RunChunks(static_cast<int>(ranges.size()), [&](int64_t c) {
+    const int begin = ranges[c].first, n = ranges[c].second;
+    struct Scratch {
+      MatrixX<Scalar> inputs, tangents, output_block;
+      std::vector<MatrixX<Scalar>> activations, sigmoids;
+
+      size_t bytes() const {
+        Eigen::Index size =
+            inputs.size() + tangents.size() + output_block.size();
+        for (const auto& m : activations) size += m.size();
+        for (const auto& m : sigmoids) size += m.size();
+        return static_cast<size_t>(size) * sizeof(Scalar);
+      }
+    };
+    thread_local Scratch scratch;
+    scratch.inputs = inputs.middleCols(begin, n).template cast<Scalar>();
+    if (d > 0) {
+      scratch.tangents =
+          input_tangents.middleCols(static_cast<Eigen::Index>(d) * begin, d * n)
+              .template cast<Scalar>();
+    }
+    ForwardLayers(layers,
+                  options,
+                  parameters,
+                  d,
+                  scratch.inputs,
+                  scratch.tangents,
+                  /*keep_all=*/false,
+                  &scratch.activations,
+                  &scratch.sigmoids,
+                  &scratch.output_block);
+    outputs->middleCols(begin, n) =
+        scratch.output_block.leftCols(n).template cast<double>();
+    if (output_tangents != nullptr && d > 0) {
+      output_tangents->middleCols(static_cast<Eigen::Index>(d) * begin, d * n) =
+          scratch.output_block.rightCols(d * n).template cast<double>();
+    }
+    if (scratch.bytes() > kMaxKeptScratchBytes) scratch = Scratch();
+  });
 }
 
 // Reverse of ApplySoftplus: gradient = dL/d[h | dh] -> dL/d[z | dz], with
@@ -221,9 +355,16 @@ void Mlp::InitializeGeometric(const GeometricInit& init,
 void Mlp::Forward(const double* parameters,
                   const Eigen::MatrixXd& inputs,
                   Eigen::MatrixXd* outputs,
-                  Workspace* workspace) const {
-  ForwardWithTangents(
-      parameters, inputs, Eigen::MatrixXd(), 0, outputs, nullptr, workspace);
+                  Workspace* workspace,
+                  Precision precision) const {
+  ForwardWithTangents(parameters,
+                      inputs,
+                      Eigen::MatrixXd(),
+                      0,
+                      outputs,
+                      nullptr,
+                      workspace,
+                      precision);
 }
 
 void Mlp::Backward(const double* parameters,
@@ -258,7 +399,8 @@ void Mlp::ForwardWithTangents(const double* parameters,
                               int num_directions,
                               Eigen::MatrixXd* outputs,
                               Eigen::MatrixXd* output_tangents,
-                              Workspace* workspace) const {
+                              Workspace* workspace,
+                              Precision precision) const {
   CHECK_EQ(inputs.rows(), options_.input_dim);
   CHECK_GE(num_directions, 0);
   const int num_points = static_cast<int>(inputs.cols());
@@ -270,8 +412,24 @@ void Mlp::ForwardWithTangents(const double* parameters,
   } else {
     CHECK_EQ(input_tangents.size(), 0);
   }
-  Workspace local_workspace;
-  Workspace* ws = workspace != nullptr ? workspace : &local_workspace;
+  if (workspace == nullptr) {
+    outputs->resize(options_.output_dim, num_points);
+    if (output_tangents != nullptr) {
+      output_tangents->resize(options_.output_dim,
+                              static_cast<Eigen::Index>(d) * num_points);
+    }
+    ForwardWithoutWorkspace(parameters,
+                            inputs,
+                            input_tangents,
+                            d,
+                            precision,
+                            outputs,
+                            output_tangents);
+    return;
+  }
+  CHECK(precision == Precision::kDouble)
+      << "a single-precision pass keeps nothing for a backward pass";
+  Workspace* ws = workspace;
   ws->num_points = num_points;
   ws->num_directions = d;
   ws->tangent_rows = d > 0 ? static_cast<int>(input_tangents.rows()) : 0;
@@ -309,51 +467,51 @@ void Mlp::ForwardChunk(const double* parameters,
                        int d,
                        Workspace::Chunk* chunk,
                        Eigen::MatrixXd* output_block) const {
-  const int num_layers = static_cast<int>(layers_.size());
-  const int input_dim = options_.input_dim;
-  const int n = chunk->size;
-  const int dn = d * n;
-  const int k = d > 0 ? static_cast<int>(chunk->tangents.rows()) : 0;
-  chunk->activations.resize(num_layers - 1);
-  chunk->sigmoids.resize(num_layers - 1);
-  for (int l = 0; l < num_layers; ++l) {
-    const Layer& layer = layers_[l];
-    const Eigen::Map<const Eigen::MatrixXd> weights(
-        parameters + layer.weight_offset, layer.out, layer.in);
-    const Eigen::Map<const Eigen::VectorXd> bias(parameters + layer.bias_offset,
-                                                 layer.out);
-    // Pre-activations [z | dz], turned into [h | dh] in place below.
-    Eigen::MatrixXd& z =
-        l + 1 < num_layers ? chunk->activations[l] : *output_block;
-    z.resize(layer.out, n + dn);
-    if (l == 0) {
-      z.leftCols(n).noalias() = weights * chunk->inputs;
-      if (d > 0) {
-        z.rightCols(dn).noalias() = weights.leftCols(k) * chunk->tangents;
-      }
-    } else {
-      const Eigen::MatrixXd& previous = chunk->activations[l - 1];
-      if (!layer.skip_input) {
-        z.noalias() = weights * previous;
-      } else {
-        // [h, x] / sqrt(2) without building the concatenation.
-        const int hidden_rows = layer.in - input_dim;
-        z.noalias() =
-            kInverseSqrt2 * (weights.leftCols(hidden_rows) * previous);
-        z.leftCols(n).noalias() +=
-            kInverseSqrt2 * (weights.rightCols(input_dim) * chunk->inputs);
-        if (d > 0) {
-          z.rightCols(dn).noalias() +=
-              kInverseSqrt2 *
-              (weights.middleCols(hidden_rows, k) * chunk->tangents);
-        }
-      }
-    }
-    z.leftCols(n).colwise() += bias;
-    if (l + 1 < num_layers) {
-      ApplySoftplus(options_.softplus_beta, n, d, &z, &chunk->sigmoids[l]);
-    }
+  ForwardLayers(layers_,
+                options_,
+                parameters,
+                d,
+                chunk->inputs,
+                chunk->tangents,
+                /*keep_all=*/true,
+                &chunk->activations,
+                &chunk->sigmoids,
+                output_block);
+}
+
+void Mlp::ForwardWithoutWorkspace(const double* parameters,
+                                  const Eigen::MatrixXd& inputs,
+                                  const Eigen::MatrixXd& input_tangents,
+                                  int d,
+                                  Precision precision,
+                                  Eigen::MatrixXd* outputs,
+                                  Eigen::MatrixXd* output_tangents) const {
+  const std::vector<std::pair<int, int>> ranges =
+      ChunkRanges(static_cast<int>(inputs.cols()));
+  if (precision == Precision::kDouble) {
+    ForwardWithScratch(layers_,
+                       options_,
+                       parameters,
+                       ranges,
+                       inputs,
+                       input_tangents,
+                       d,
+                       outputs,
+                       output_tangents);
+    return;
   }
+  // O(parameters) next to the pass's O(parameters x points).
+  const std::vector<float> float_parameters(parameters,
+                                            parameters + num_parameters_);
+  ForwardWithScratch(layers_,
+                     options_,
+                     float_parameters.data(),
+                     ranges,
+                     inputs,
+                     input_tangents,
+                     d,
+                     outputs,
+                     output_tangents);
 }
 
 void Mlp::BackwardWithTangents(const double* parameters,

@@ -62,6 +62,14 @@ struct GeometricInit {
   bool spherical_quadrature = false;
 };
 
+// Arithmetic of a forward pass. kSingle: parameters, inputs and activations in
+// float, the outputs cast back to double; about twice as fast (BENCHMARKS.md,
+// "Network passes"), relative errors ~1e-6 (mlp_test.cc states the bound), no
+// backward pass. For choices and starting points that a double-precision
+// pass or refinement follows, never for residuals or derivatives that are
+// checked.
+enum class Precision { kDouble, kSingle };
+
 class Mlp {
  public:
   struct Layer {
@@ -113,11 +121,14 @@ class Mlp {
                            double* parameters) const;
 
   // inputs: input_dim x N; outputs: output_dim x N. `workspace` may be null
-  // when no backward pass follows.
+  // when no backward pass follows, and must be with Precision::kSingle. A
+  // pass without one keeps two layers' activations per thread between calls
+  // (up to 64 MB) instead of allocating every layer's anew.
   void Forward(const double* parameters,
                const Eigen::MatrixXd& inputs,
                Eigen::MatrixXd* outputs,
-               Workspace* workspace) const;
+               Workspace* workspace,
+               Precision precision = Precision::kDouble) const;
 
   // Vector-Jacobian product of the last Forward() (or ForwardWithTangents(),
   // with zero gradient on the tangents): given dL/d(outputs) (output_dim x N),
@@ -143,7 +154,8 @@ class Mlp {
                            int num_directions,
                            Eigen::MatrixXd* outputs,
                            Eigen::MatrixXd* output_tangents,
-                           Workspace* workspace) const;
+                           Workspace* workspace,
+                           Precision precision = Precision::kDouble) const;
 
   // Reverse pass of the last ForwardWithTangents(): given dL/d(outputs)
   // (output_dim x N) and dL/d(output_tangents) (output_dim x d N; an empty
@@ -170,6 +182,14 @@ class Mlp {
                     int num_directions,
                     Workspace::Chunk* chunk,
                     Eigen::MatrixXd* output_block) const;
+  // ForwardWithTangents without a workspace (outputs already sized).
+  void ForwardWithoutWorkspace(const double* parameters,
+                               const Eigen::MatrixXd& inputs,
+                               const Eigen::MatrixXd& input_tangents,
+                               int num_directions,
+                               Precision precision,
+                               Eigen::MatrixXd* outputs,
+                               Eigen::MatrixXd* output_tangents) const;
   void BackwardChunk(const double* parameters,
                      int num_directions,
                      const Workspace::Chunk& chunk,

@@ -528,6 +528,78 @@ TEST(Mlp, ChunksAndThreadsGiveTheSameResult) {
   }
 }
 
+// Largest |a - b| over the largest |b|.
+double ScaledMaxError(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return (a - b).cwiseAbs().maxCoeff() / b.cwiseAbs().maxCoeff();
+}
+
+// Single- and double-precision passes agree to kSinglePrecisionTolerance of
+// the outputs' (and the tangents') largest magnitude, on the layouts stage 2
+// fits (pretrain.h's DefaultAvatarLayout: the shape network 4 x 96 with the
+// skip at layer 2 and 39 + 69 inputs, the skinning network 3 x 64 with 24
+// outputs; beta 100), over two chunks of points and both thread counts. The
+// measured errors are ~1e-7..1e-6 (float's epsilon is 6e-8); the bound is
+// also the one BENCHMARKS.md states. They must also differ (the float path
+// ran).
+constexpr double kSinglePrecisionTolerance = 1e-5;
+
+TEST(Mlp, SingleAndDoublePrecisionPassesAgree) {
+  struct Layout {
+    int input_dim, output_dim;
+    std::vector<int> widths, skips;
+  };
+  for (const Layout& layout : {Layout{108, 1, {96, 96, 96, 96}, {2}},
+                               Layout{3, 24, {64, 64, 64}, {}}}) {
+    MlpOptions options;
+    options.input_dim = layout.input_dim;
+    options.output_dim = layout.output_dim;
+    options.hidden_widths = layout.widths;
+    options.skip_layers = layout.skips;
+    options.softplus_beta = 100.0;
+    const Mlp mlp(options);
+    std::vector<double> parameters(mlp.num_parameters());
+    mlp.InitializeParameters(7, parameters.data());
+    const int n = 300, d = 3;
+    const Eigen::MatrixXd inputs = RandomMatrix(layout.input_dim, n, 0.5, 8);
+    const Eigen::MatrixXd tangents = Mlp::IdentityTangents(d, n);
+    for (int threads : {1, 2}) {
+      SetNumThreads(threads);
+      Eigen::MatrixXd values, single_values, gradients, single_gradients;
+      mlp.ForwardWithTangents(
+          parameters.data(), inputs, tangents, d, &values, &gradients, nullptr);
+      mlp.ForwardWithTangents(parameters.data(),
+                              inputs,
+                              tangents,
+                              d,
+                              &single_values,
+                              &single_gradients,
+                              nullptr,
+                              Precision::kSingle);
+      Eigen::MatrixXd plain_values, single_plain_values;
+      mlp.Forward(parameters.data(), inputs, &plain_values, nullptr);
+      mlp.Forward(parameters.data(),
+                  inputs,
+                  &single_plain_values,
+                  nullptr,
+                  Precision::kSingle);
+      const double value_error = ScaledMaxError(single_values, values);
+      const double gradient_error = ScaledMaxError(single_gradients, gradients);
+      const double plain_error =
+          ScaledMaxError(single_plain_values, plain_values);
+      std::cout << "inputs " << layout.input_dim << ", " << threads
+                << " thread(s): single vs double, values " << value_error
+                << ", tangents " << gradient_error << ", values only "
+                << plain_error << "\n";
+      EXPECT_LT(value_error, kSinglePrecisionTolerance);
+      EXPECT_LT(gradient_error, kSinglePrecisionTolerance);
+      EXPECT_LT(plain_error, kSinglePrecisionTolerance);
+      EXPECT_GT(value_error, 0.0);
+      EXPECT_GT(plain_error, 0.0);
+    }
+  }
+  SetNumThreads(0);
+}
+
 TEST(PositionalEncoding, TangentsAndTheirBackwardMatchCentralDifferences) {
   const PositionalEncoding encoding(3, 4);
   const int n = 5;

@@ -62,7 +62,8 @@ void ShapeNetwork::Values(const double* parameters,
                           const Eigen::MatrixXd& points,
                           const Eigen::MatrixXd& body_poses,
                           Eigen::MatrixXd* values,
-                          Workspace* workspace) const {
+                          Workspace* workspace,
+                          Precision precision) const {
   CHECK_EQ(points.rows(), 3);
   Workspace local;
   Workspace* ws = workspace != nullptr ? workspace : &local;
@@ -72,7 +73,8 @@ void ShapeNetwork::Values(const double* parameters,
   mlp_.Forward(parameters,
                ws->inputs,
                values,
-               workspace != nullptr ? &ws->mlp : nullptr);
+               workspace != nullptr ? &ws->mlp : nullptr,
+               precision);
 }
 
 void ShapeNetwork::ValuesAndGradients(const double* parameters,

@@ -76,12 +76,14 @@ class ShapeNetwork {
 
   // points: canonical points, 3 x N. body_poses: 69 x N, or 69 x 1 for one
   // pose shared by all points (axis-angle, radians); ignored (may be empty)
-  // without pose conditioning. values: 1 x N. `workspace` may be null.
+  // without pose conditioning. values: 1 x N. `workspace` may be null, and
+  // must be with Precision::kSingle (the MLP in float; mlp.h).
   void Values(const double* parameters,
               const Eigen::MatrixXd& points,
               const Eigen::MatrixXd& body_poses,
               Eigen::MatrixXd* values,
-              Workspace* workspace) const;
+              Workspace* workspace,
+              Precision precision = Precision::kDouble) const;
 
   // Values and spatial gradients df/dx_c (3 x N, the unnormalised canonical
   // normals), by forward-mode tangents through the positional encoding and the

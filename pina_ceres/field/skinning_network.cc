@@ -42,13 +42,17 @@ void SkinningNetwork::Softmax(const Eigen::MatrixXd& logits,
 void SkinningNetwork::Weights(const double* parameters,
                               const Eigen::MatrixXd& points,
                               Eigen::MatrixXd* weights,
-                              Workspace* workspace) const {
+                              Workspace* workspace,
+                              Precision precision) const {
   CHECK_EQ(points.rows(), 3);
   Workspace local;
   Workspace* ws = workspace != nullptr ? workspace : &local;
   Eigen::MatrixXd logits;
-  mlp_.Forward(
-      parameters, points, &logits, workspace != nullptr ? &ws->mlp : nullptr);
+  mlp_.Forward(parameters,
+               points,
+               &logits,
+               workspace != nullptr ? &ws->mlp : nullptr,
+               precision);
   Softmax(logits, ws);
   ws->has_jacobians = false;
   ws->logit_tangents.resize(0, 0);
@@ -59,7 +63,8 @@ void SkinningNetwork::WeightsAndJacobians(const double* parameters,
                                           const Eigen::MatrixXd& points,
                                           Eigen::MatrixXd* weights,
                                           Eigen::MatrixXd* jacobians,
-                                          Workspace* workspace) const {
+                                          Workspace* workspace,
+                                          Precision precision) const {
   CHECK_EQ(points.rows(), 3);
   const int num_points = static_cast<int>(points.cols());
   Workspace local;
@@ -71,7 +76,8 @@ void SkinningNetwork::WeightsAndJacobians(const double* parameters,
                            3,
                            &logits,
                            &ws->logit_tangents,
-                           workspace != nullptr ? &ws->mlp : nullptr);
+                           workspace != nullptr ? &ws->mlp : nullptr,
+                           precision);
   ws->logit_tangents *= options_.logit_scale;
   Softmax(logits, ws);
   ws->has_jacobians = true;

@@ -50,11 +50,13 @@ class SkinningNetwork {
   void Initialize(uint64_t seed, double* parameters) const;
 
   // points: 3 x N canonical points; weights: num_bones x N (positive, columns
-  // sum to 1). `workspace` may be null.
+  // sum to 1). `workspace` may be null, and must be with Precision::kSingle
+  // (the network pass in float, the softmax in double; mlp.h).
   void Weights(const double* parameters,
                const Eigen::MatrixXd& points,
                Eigen::MatrixXd* weights,
-               Workspace* workspace) const;
+               Workspace* workspace,
+               Precision precision = Precision::kDouble) const;
 
   // Weights and jacobians (num_bones x 3N): jacobians.block(0, 3 n, bones, 3)
   // is dw/dx_c at point n.
@@ -62,7 +64,8 @@ class SkinningNetwork {
                            const Eigen::MatrixXd& points,
                            Eigen::MatrixXd* weights,
                            Eigen::MatrixXd* jacobians,
-                           Workspace* workspace) const;
+                           Workspace* workspace,
+                           Precision precision = Precision::kDouble) const;
 
   // Reverse pass of the last Weights() or WeightsAndJacobians(): given
   // dL/dw (bones x N) and dL/d(dw/dx_c) (bones x 3N, same layout as
