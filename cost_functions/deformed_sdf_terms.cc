@@ -110,13 +110,19 @@ Roots FindRoots(const DeformedAvatarModel& model,
   } else {
     correspondences = SearchCorrespondences(skinning, deformed, model.search);
   }
+  const Precision search_precision =
+      model.single_precision_search ? Precision::kSingle : Precision::kDouble;
   // One shape pass over every valid candidate of the range.
   const CandidateSelection selection = SelectMinimumSdf(
       correspondences,
       [&](const Eigen::Matrix3Xd& canonical, Eigen::VectorXd* sdf) {
         Eigen::MatrixXd values;
-        model.shape->Values(
-            shape_parameters, canonical, frame.body_pose, &values, nullptr);
+        model.shape->Values(shape_parameters,
+                            canonical,
+                            frame.body_pose,
+                            &values,
+                            nullptr,
+                            search_precision);
         *sdf = values.row(0).transpose();
       });
 
@@ -131,10 +137,15 @@ Roots FindRoots(const DeformedAvatarModel& model,
     target.col(m) = deformed.col(chosen[m]);
   }
   if (num_chosen > 0) {
+    const NetworkSkinningField search_field(
+        field.network(), field.parameters(), search_precision);
+    const FieldSkinning search_skinning(search_field, frame.bones);
     Eigen::Matrix3Xd y;
     Matrix9Xd jacobians;
     for (int step = 0; step < model.newton_steps; ++step) {
-      skinning.Deform(x, &y, &jacobians, nullptr);
+      // The last two steps in double (the float ones are only ~1e-7 m exact).
+      (step + 2 < model.newton_steps ? search_skinning : skinning)
+          .Deform(x, &y, &jacobians, nullptr);
       for (int m = 0; m < num_chosen; ++m) {
         const Eigen::Map<const Eigen::Matrix3d> jacobian(
             jacobians.col(m).data());

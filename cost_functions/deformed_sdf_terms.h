@@ -66,6 +66,14 @@ struct DeformedAvatarModel {
   // Copies of the model share it. Roots outside its box are not found (it
   // is the search's canonical_box unless that is set).
   std::shared_ptr<const NetworkSkinningGridCache> search_grid;
+  // Network passes of the search in single precision (mlp.h), about twice as
+  // fast: the shape network's values that choose among the candidates and
+  // the skinning network in all Newton steps but the last two, which run in
+  // double and take the float steps' ~1e-7 m to machine precision. The
+  // residuals and derivatives are computed in double at those roots; a
+  // candidate choice differs only between roots whose SDFs are within ~1e-6
+  // of each other (BENCHMARKS.md).
+  bool single_precision_search = true;
 };
 
 // CHECKs that the networks and the skeleton are set and the skinning network

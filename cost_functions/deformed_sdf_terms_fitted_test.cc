@@ -508,5 +508,59 @@ TEST(DeformedSdfTermsOnFittedSkinning, TermsOfOneFrameShareOneBlending) {
   EXPECT_EQ(cache->num_blendings(), 2);
 }
 
+// The search in single precision (the default) finds the roots the double
+// one does, to machine precision after the double Newton steps: the same
+// residuals and VJPs on the grid search as on the network search.
+TEST(DeformedSdfTermsOnFittedSkinning, SinglePrecisionSearchFindsTheSameRoots) {
+  Scene& scene = GetScene();
+  for (bool grid : {false, true}) {
+    DeformedAvatarModel single = scene.model;
+    if (grid) {
+      single.search_grid = std::make_shared<NetworkSkinningGridCache>(
+          scene.model.search.canonical_box);
+    }
+    single.newton_steps = 4;
+    single.single_precision_search = true;
+    DeformedAvatarModel double_model = single;
+    double_model.single_precision_search = false;
+    const OnSurfaceSdfTerm single_term(single, scene.deformed, 1.0);
+    const OnSurfaceSdfTerm double_term(double_model, scene.deformed, 1.0);
+    const std::vector<double*> blocks = scene.Blocks();
+    const Eigen::VectorXd weights = Eigen::VectorXd::Ones(kNumPoints);
+    std::vector<Eigen::VectorXd> single_g, double_g;
+    std::vector<double*> single_p, double_p;
+    for (int size : single_term.parameter_block_sizes()) {
+      single_g.push_back(Eigen::VectorXd::Zero(size));
+      double_g.push_back(Eigen::VectorXd::Zero(size));
+    }
+    for (int b = 0; b < 4; ++b) {
+      single_p.push_back(single_g[b].data());
+      double_p.push_back(double_g[b].data());
+    }
+    Eigen::VectorXd single_r(kNumPoints), double_r(kNumPoints);
+    ASSERT_TRUE(single_term.Evaluate(blocks.data(),
+                                     0,
+                                     kNumPoints,
+                                     single_r.data(),
+                                     weights.data(),
+                                     single_p.data()));
+    ASSERT_TRUE(double_term.Evaluate(blocks.data(),
+                                     0,
+                                     kNumPoints,
+                                     double_r.data(),
+                                     weights.data(),
+                                     double_p.data()));
+    EXPECT_EQ(single_term.num_without_root(), double_term.num_without_root());
+    const double residual_error = (single_r - double_r).cwiseAbs().maxCoeff();
+    printf("grid %d: largest residual difference %g\n", grid, residual_error);
+    EXPECT_LT(residual_error, 1e-12);
+    for (int b = 0; b < 4; ++b) {
+      EXPECT_GT(double_g[b].norm(), 0.0) << "block " << b;
+      EXPECT_LT(RelativeError(single_g[b], double_g[b]), 1e-10)
+          << "block " << b;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace pina

@@ -65,7 +65,9 @@ NetworkSkinningGridCache::GetLocked(const SkinningNetwork& network,
       std::equal(parameters, parameters + n, parameters_.begin())) {
     return grid_;
   }
-  const NetworkSkinningField field(network, parameters);
+  // Single precision: the grid only guides the search (the roots are refined
+  // on the network), and its blended nodes are floats anyway.
+  const NetworkSkinningField field(network, parameters, Precision::kSingle);
   grid_ = std::make_shared<const SkinningWeightGrid>(
       SkinningWeightGrid::Sample(field, box_, dims_));
   parameters_.assign(parameters, parameters + n);

@@ -47,7 +47,9 @@ class NetworkSkinningField : public SkinningField {
 // it (a trilinear lookup instead of a network pass per Broyden iteration) and
 // the roots are then Newton-refined on the network itself, so the results are
 // roots of the network's field with its exact derivatives. Shared by the terms
-// of one avatar (DeformedAvatarModel::search_grid); thread safe.
+// of one avatar (DeformedAvatarModel::search_grid); thread safe. Sampled in
+// single precision (mlp.h): weights within ~1e-6 of the network's, well below
+// what the search needs.
 //
 // It also keeps the grid blended with the bones of the last few poses
 // (Blended()): the terms of one frame share its pose, and blending the 65,536
