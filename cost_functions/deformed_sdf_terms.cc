@@ -137,15 +137,10 @@ Roots FindRoots(const DeformedAvatarModel& model,
     target.col(m) = deformed.col(chosen[m]);
   }
   if (num_chosen > 0) {
-    const NetworkSkinningField search_field(
-        field.network(), field.parameters(), search_precision);
-    const FieldSkinning search_skinning(search_field, frame.bones);
     Eigen::Matrix3Xd y;
     Matrix9Xd jacobians;
     for (int step = 0; step < model.newton_steps; ++step) {
-      // The last two steps in double (the float ones are only ~1e-7 m exact).
-      (step + 2 < model.newton_steps ? search_skinning : skinning)
-          .Deform(x, &y, &jacobians, nullptr);
+      skinning.Deform(x, &y, &jacobians, nullptr);
       for (int m = 0; m < num_chosen; ++m) {
         const Eigen::Map<const Eigen::Matrix3d> jacobian(
             jacobians.col(m).data());

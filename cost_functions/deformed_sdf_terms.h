@@ -66,13 +66,12 @@ struct DeformedAvatarModel {
   // Copies of the model share it. Roots outside its box are not found (it
   // is the search's canonical_box unless that is set).
   std::shared_ptr<const NetworkSkinningGridCache> search_grid;
-  // Network passes of the search in single precision (mlp.h), about twice as
-  // fast: the shape network's values that choose among the candidates and
-  // the skinning network in all Newton steps but the last two, which run in
-  // double and take the float steps' ~1e-7 m to machine precision. The
-  // residuals and derivatives are computed in double at those roots; a
-  // candidate choice differs only between roots whose SDFs are within ~1e-6
-  // of each other (BENCHMARKS.md).
+  // The shape network's values that choose among the candidates in single
+  // precision (mlp.h; ~1.7x faster): a choice differs only between roots
+  // whose SDFs are within ~1e-6 of each other, and the residuals and
+  // derivatives are computed in double at the chosen root. (Float Newton
+  // steps and a float-sampled search grid did change stage 2's losses, so
+  // both stay double; BENCHMARKS.md.)
   bool single_precision_search = true;
 };
 

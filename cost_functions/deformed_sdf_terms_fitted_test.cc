@@ -508,10 +508,10 @@ TEST(DeformedSdfTermsOnFittedSkinning, TermsOfOneFrameShareOneBlending) {
   EXPECT_EQ(cache->num_blendings(), 2);
 }
 
-// The search in single precision (the default) finds the roots the double
-// one does, to machine precision after the double Newton steps: the same
-// residuals and VJPs on the grid search as on the network search.
-TEST(DeformedSdfTermsOnFittedSkinning, SinglePrecisionSearchFindsTheSameRoots) {
+// The candidates scored in single precision (the default) give the roots
+// the double scoring does: the same residuals and VJPs, on the grid search as
+// on the network search.
+TEST(DeformedSdfTermsOnFittedSkinning, SinglePrecisionScoringChoosesTheSameRoots) {
   Scene& scene = GetScene();
   for (bool grid : {false, true}) {
     DeformedAvatarModel single = scene.model;

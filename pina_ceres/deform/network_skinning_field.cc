@@ -9,9 +9,8 @@
 namespace pina {
 
 NetworkSkinningField::NetworkSkinningField(const SkinningNetwork& network,
-                                           const double* parameters,
-                                           Precision precision)
-    : network_(network), parameters_(parameters), precision_(precision) {
+                                           const double* parameters)
+    : network_(network), parameters_(parameters) {
   CHECK_EQ(network.num_bones(), kNumJoints)
       << "a SkinningField has one weight per SMPL joint";
   CHECK(parameters != nullptr);
@@ -33,12 +32,11 @@ void NetworkSkinningField::Evaluate(
   // No workspace: nothing follows backwards, and the pass without one reuses
   // its buffers (mlp.h).
   if (gradients == nullptr) {
-    network_.Weights(parameters_, x, weights, nullptr, precision_);
+    network_.Weights(parameters_, x, weights, nullptr);
     return;
   }
   Eigen::MatrixXd jacobians;
-  network_.WeightsAndJacobians(
-      parameters_, x, weights, &jacobians, nullptr, precision_);
+  network_.WeightsAndJacobians(parameters_, x, weights, &jacobians, nullptr);
   NetworkJacobiansToFieldGradients(jacobians, gradients);
 }
 
@@ -65,9 +63,7 @@ NetworkSkinningGridCache::GetLocked(const SkinningNetwork& network,
       std::equal(parameters, parameters + n, parameters_.begin())) {
     return grid_;
   }
-  // Single precision: the grid only guides the search (the roots are refined
-  // on the network), and its blended nodes are floats anyway.
-  const NetworkSkinningField field(network, parameters, Precision::kSingle);
+  const NetworkSkinningField field(network, parameters);
   grid_ = std::make_shared<const SkinningWeightGrid>(
       SkinningWeightGrid::Sample(field, box_, dims_));
   parameters_.assign(parameters, parameters + n);

@@ -21,12 +21,9 @@ class NetworkSkinningField : public SkinningField {
   // Keeps references to `network` (num_bones() must be 24) and to its
   // `parameters` (network.num_parameters() values); both must outlive the
   // field and the parameters must not change while it is in use. Cheap to
-  // construct: make one per parameter vector. With Precision::kSingle the
-  // network passes run in float (mlp.h): for search grids and Newton starts
-  // that a double-precision refinement follows.
+  // construct: make one per parameter vector.
   NetworkSkinningField(const SkinningNetwork& network,
-                       const double* parameters,
-                       Precision precision = Precision::kDouble);
+                       const double* parameters);
 
   // Thread safe.
   void Evaluate(const Eigen::Ref<const Eigen::Matrix3Xd>& points,
@@ -39,7 +36,6 @@ class NetworkSkinningField : public SkinningField {
  private:
   const SkinningNetwork& network_;
   const double* parameters_;
-  Precision precision_;
 };
 
 // A voxel grid of the skinning network's weights (Fast-SNARF), resampled
@@ -47,9 +43,7 @@ class NetworkSkinningField : public SkinningField {
 // it (a trilinear lookup instead of a network pass per Broyden iteration) and
 // the roots are then Newton-refined on the network itself, so the results are
 // roots of the network's field with its exact derivatives. Shared by the terms
-// of one avatar (DeformedAvatarModel::search_grid); thread safe. Sampled in
-// single precision (mlp.h): weights within ~1e-6 of the network's, well below
-// what the search needs.
+// of one avatar (DeformedAvatarModel::search_grid); thread safe.
 //
 // It also keeps the grid blended with the bones of the last few poses
 // (Blended()): the terms of one frame share its pose, and blending the 65,536
