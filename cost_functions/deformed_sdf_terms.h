@@ -18,8 +18,9 @@
 // pull on anything), counted by num_without_root() of the last evaluation.
 //
 // Per Evaluate() range: one SearchCorrespondences over the range's points
-// (every Broyden iteration is one batched skinning-network pass), one
-// shape-network pass over all valid candidates to pick the minimum-SDF root,
+// (every Broyden iteration is one batched skinning-network pass, or a lookup
+// in the search grid blended once per frame), one shape-network pass over all
+// valid candidates to pick the minimum-SDF root (in single precision),
 // Newton steps on the chosen roots (so that they are roots to machine precision
 // and the implicit derivative is the derivative of the residual as evaluated),
 // then one shape pass with spatial gradients and, for derivatives, one skinning
