@@ -18,8 +18,9 @@
 // pull on anything), counted by num_without_root() of the last evaluation.
 //
 // Per Evaluate() range: one SearchCorrespondences over the range's points
-// (every Broyden iteration is one batched skinning-network pass), one
-// shape-network pass over all valid candidates to pick the minimum-SDF root,
+// (every Broyden iteration is one batched skinning-network pass, or a lookup
+// in the search grid blended once per frame), one shape-network pass over all
+// valid candidates to pick the minimum-SDF root (in single precision),
 // Newton steps on the chosen roots (so that they are roots to machine precision
 // and the implicit derivative is the derivative of the residual as evaluated),
 // then one shape pass with spatial gradients and, for derivatives, one skinning
@@ -66,6 +67,13 @@ struct DeformedAvatarModel {
   // Copies of the model share it. Roots outside its box are not found (it
   // is the search's canonical_box unless that is set).
   std::shared_ptr<const NetworkSkinningGridCache> search_grid;
+  // The shape network's values that choose among the candidates in single
+  // precision (mlp.h; ~1.7x faster): a choice differs only between roots
+  // whose SDFs are within ~1e-6 of each other, and the residuals and
+  // derivatives are computed in double at the chosen root. (Float Newton
+  // steps and a float-sampled search grid did change stage 2's losses, so
+  // both stay double; BENCHMARKS.md.)
+  bool single_precision_search = true;
 };
 
 // CHECKs that the networks and the skeleton are set and the skinning network

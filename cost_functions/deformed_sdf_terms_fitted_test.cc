@@ -465,5 +465,102 @@ TEST(DeformedSdfTermsOnFittedSkinning, GridSearchFindsTheNetworkRoots) {
   EXPECT_EQ(cache->num_samplings(), 2);
 }
 
+// The terms of one frame, and all ranges of a term, share one blending of the
+// grid with the frame's bones; another pose is blended anew. The residuals are
+// those of a term that blends by itself (a fresh cache).
+TEST(DeformedSdfTermsOnFittedSkinning, TermsOfOneFrameShareOneBlending) {
+  Scene& scene = GetScene();
+  DeformedAvatarModel grid_model = scene.model;
+  auto cache = std::make_shared<NetworkSkinningGridCache>(
+      scene.model.search.canonical_box);
+  grid_model.search_grid = cache;
+  grid_model.newton_steps = 4;
+  const OnSurfaceSdfTerm surface(grid_model, scene.deformed, 1.0);
+  const OffSurfaceSdfTerm off_surface(
+      grid_model, scene.deformed, Eigen::VectorXd::Zero(kNumPoints), 1.0);
+  std::vector<double*> blocks = scene.Blocks();
+  Eigen::VectorXd surface_r(kNumPoints), off_r(kNumPoints);
+  ASSERT_TRUE(surface.Evaluate(
+      blocks.data(), 0, kNumPoints, surface_r.data(), nullptr, nullptr));
+  const int half = kNumPoints / 2;
+  ASSERT_TRUE(off_surface.Evaluate(
+      blocks.data(), 0, half, off_r.data(), nullptr, nullptr));
+  ASSERT_TRUE(off_surface.Evaluate(
+      blocks.data(), half, kNumPoints, off_r.data() + half, nullptr, nullptr));
+  EXPECT_EQ(cache->num_blendings(), 1);
+  EXPECT_EQ(cache->num_samplings(), 1);
+
+  DeformedAvatarModel own_model = grid_model;
+  own_model.search_grid = std::make_shared<NetworkSkinningGridCache>(
+      scene.model.search.canonical_box);
+  const OnSurfaceSdfTerm own(own_model, scene.deformed, 1.0);
+  Eigen::VectorXd own_r(kNumPoints);
+  ASSERT_TRUE(own.Evaluate(
+      blocks.data(), 0, kNumPoints, own_r.data(), nullptr, nullptr));
+  EXPECT_EQ((surface_r - own_r).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((off_r - own_r).cwiseAbs().maxCoeff(), 0.0);
+
+  PoseVector other_pose = scene.pose;
+  other_pose[5] += 0.05;
+  blocks[2] = other_pose.data();
+  ASSERT_TRUE(surface.Evaluate(
+      blocks.data(), 0, kNumPoints, surface_r.data(), nullptr, nullptr));
+  EXPECT_EQ(cache->num_blendings(), 2);
+}
+
+// The candidates scored in single precision (the default) give the roots
+// the double scoring does: the same residuals and VJPs, on the grid search as
+// on the network search.
+TEST(DeformedSdfTermsOnFittedSkinning, SinglePrecisionScoringChoosesTheSameRoots) {
+  Scene& scene = GetScene();
+  for (bool grid : {false, true}) {
+    DeformedAvatarModel single = scene.model;
+    if (grid) {
+      single.search_grid = std::make_shared<NetworkSkinningGridCache>(
+          scene.model.search.canonical_box);
+    }
+    single.newton_steps = 4;
+    single.single_precision_search = true;
+    DeformedAvatarModel double_model = single;
+    double_model.single_precision_search = false;
+    const OnSurfaceSdfTerm single_term(single, scene.deformed, 1.0);
+    const OnSurfaceSdfTerm double_term(double_model, scene.deformed, 1.0);
+    const std::vector<double*> blocks = scene.Blocks();
+    const Eigen::VectorXd weights = Eigen::VectorXd::Ones(kNumPoints);
+    std::vector<Eigen::VectorXd> single_g, double_g;
+    std::vector<double*> single_p, double_p;
+    for (int size : single_term.parameter_block_sizes()) {
+      single_g.push_back(Eigen::VectorXd::Zero(size));
+      double_g.push_back(Eigen::VectorXd::Zero(size));
+    }
+    for (int b = 0; b < 4; ++b) {
+      single_p.push_back(single_g[b].data());
+      double_p.push_back(double_g[b].data());
+    }
+    Eigen::VectorXd single_r(kNumPoints), double_r(kNumPoints);
+    ASSERT_TRUE(single_term.Evaluate(blocks.data(),
+                                     0,
+                                     kNumPoints,
+                                     single_r.data(),
+                                     weights.data(),
+                                     single_p.data()));
+    ASSERT_TRUE(double_term.Evaluate(blocks.data(),
+                                     0,
+                                     kNumPoints,
+                                     double_r.data(),
+                                     weights.data(),
+                                     double_p.data()));
+    EXPECT_EQ(single_term.num_without_root(), double_term.num_without_root());
+    const double residual_error = (single_r - double_r).cwiseAbs().maxCoeff();
+    printf("grid %d: largest residual difference %g\n", grid, residual_error);
+    EXPECT_LT(residual_error, 1e-12);
+    for (int b = 0; b < 4; ++b) {
+      EXPECT_GT(double_g[b].norm(), 0.0) << "block " << b;
+      EXPECT_LT(RelativeError(single_g[b], double_g[b]), 1e-10)
+          << "block " << b;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace pina
