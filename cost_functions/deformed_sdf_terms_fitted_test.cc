@@ -179,6 +179,34 @@ Scene& GetScene() {
   return *scene;
 }
 
+// The residuals of samples [0, num_samples) of `term` and the gradients of
+// sum_k weights[k] r_k with respect to each of its parameter blocks.
+struct WeightedEvaluation {
+  Eigen::VectorXd residuals;
+  std::vector<Eigen::VectorXd> gradients;
+};
+WeightedEvaluation EvaluateWeighted(const ResidualTerm& term,
+                                    const std::vector<double*>& blocks,
+                                    int num_samples,
+                                    const Eigen::VectorXd& weights) {
+  WeightedEvaluation evaluation;
+  evaluation.residuals.resize(num_samples);
+  std::vector<double*> gradients;
+  for (int size : term.parameter_block_sizes()) {
+    evaluation.gradients.push_back(Eigen::VectorXd::Zero(size));
+  }
+  for (Eigen::VectorXd& gradient : evaluation.gradients) {
+    gradients.push_back(gradient.data());
+  }
+  EXPECT_TRUE(term.Evaluate(blocks.data(),
+                            0,
+                            num_samples,
+                            evaluation.residuals.data(),
+                            weights.data(),
+                            gradients.data()));
+  return evaluation;
+}
+
 // Samples of `term` whose point has a root, in order.
 std::vector<int> SamplesWithRoots(const ResidualTerm& term,
                                   std::vector<double*> blocks,
@@ -428,29 +456,10 @@ TEST(DeformedSdfTermsOnFittedSkinning, GridSearchFindsTheNetworkRoots) {
   }
   printf("%d of %d points with both roots have the same root\n", same, both);
   EXPECT_GE(same, both * 9 / 10);
-  const std::vector<int>& sizes = network_term.parameter_block_sizes();
-  std::vector<Eigen::VectorXd> network_g, grid_g;
-  std::vector<double*> network_p, grid_p;
-  for (int size : sizes) {
-    network_g.push_back(Eigen::VectorXd::Zero(size));
-    grid_g.push_back(Eigen::VectorXd::Zero(size));
-  }
-  for (int b = 0; b < 4; ++b) {
-    network_p.push_back(network_g[b].data());
-    grid_p.push_back(grid_g[b].data());
-  }
-  ASSERT_TRUE(network_term.Evaluate(blocks.data(),
-                                    0,
-                                    kNumPoints,
-                                    network_r.data(),
-                                    weights.data(),
-                                    network_p.data()));
-  ASSERT_TRUE(grid_term.Evaluate(blocks.data(),
-                                 0,
-                                 kNumPoints,
-                                 grid_r.data(),
-                                 weights.data(),
-                                 grid_p.data()));
+  const std::vector<Eigen::VectorXd> network_g =
+      EvaluateWeighted(network_term, blocks, kNumPoints, weights).gradients;
+  const std::vector<Eigen::VectorXd> grid_g =
+      EvaluateWeighted(grid_term, blocks, kNumPoints, weights).gradients;
   EXPECT_EQ(cache->num_samplings(), 1);  // Same parameters: no resampling.
   for (int b = 0; b < 4; ++b) {
     EXPECT_GT(network_g[b].norm(), 0.0) << "block " << b;
@@ -511,7 +520,8 @@ TEST(DeformedSdfTermsOnFittedSkinning, TermsOfOneFrameShareOneBlending) {
 // The candidates scored in single precision (the default) give the roots
 // the double scoring does: the same residuals and VJPs, on the grid search as
 // on the network search.
-TEST(DeformedSdfTermsOnFittedSkinning, SinglePrecisionScoringChoosesTheSameRoots) {
+TEST(DeformedSdfTermsOnFittedSkinning,
+     SinglePrecisionScoringChoosesTheSameRoots) {
   Scene& scene = GetScene();
   for (bool grid : {false, true}) {
     DeformedAvatarModel single = scene.model;
@@ -527,31 +537,15 @@ TEST(DeformedSdfTermsOnFittedSkinning, SinglePrecisionScoringChoosesTheSameRoots
     const OnSurfaceSdfTerm double_term(double_model, scene.deformed, 1.0);
     const std::vector<double*> blocks = scene.Blocks();
     const Eigen::VectorXd weights = Eigen::VectorXd::Ones(kNumPoints);
-    std::vector<Eigen::VectorXd> single_g, double_g;
-    std::vector<double*> single_p, double_p;
-    for (int size : single_term.parameter_block_sizes()) {
-      single_g.push_back(Eigen::VectorXd::Zero(size));
-      double_g.push_back(Eigen::VectorXd::Zero(size));
-    }
-    for (int b = 0; b < 4; ++b) {
-      single_p.push_back(single_g[b].data());
-      double_p.push_back(double_g[b].data());
-    }
-    Eigen::VectorXd single_r(kNumPoints), double_r(kNumPoints);
-    ASSERT_TRUE(single_term.Evaluate(blocks.data(),
-                                     0,
-                                     kNumPoints,
-                                     single_r.data(),
-                                     weights.data(),
-                                     single_p.data()));
-    ASSERT_TRUE(double_term.Evaluate(blocks.data(),
-                                     0,
-                                     kNumPoints,
-                                     double_r.data(),
-                                     weights.data(),
-                                     double_p.data()));
+    const WeightedEvaluation single_e =
+        EvaluateWeighted(single_term, blocks, kNumPoints, weights);
+    const WeightedEvaluation double_e =
+        EvaluateWeighted(double_term, blocks, kNumPoints, weights);
+    const std::vector<Eigen::VectorXd>& single_g = single_e.gradients;
+    const std::vector<Eigen::VectorXd>& double_g = double_e.gradients;
     EXPECT_EQ(single_term.num_without_root(), double_term.num_without_root());
-    const double residual_error = (single_r - double_r).cwiseAbs().maxCoeff();
+    const double residual_error =
+        (single_e.residuals - double_e.residuals).cwiseAbs().maxCoeff();
     printf("grid %d: largest residual difference %g\n", grid, residual_error);
     EXPECT_LT(residual_error, 1e-12);
     for (int b = 0; b < 4; ++b) {
