@@ -84,6 +84,11 @@ DEFINE_double(shape_prior_weight,
               pina::BodyFitOptions().shape_prior_weight,
               "Weight of the shape prior (per unit of beta); lower it (e.g. "
               "0.001) for clean depth of a naked subject.");
+DEFINE_int32(recovery_front_back_frames,
+             pina::BodyFitOptions().recovery_front_back_frames,
+             "A recovery that turns the body by more than 90 degrees is "
+             "weighed against the best fit keeping the orientation over this "
+             "many frames (0 or 1: the recovered frame alone decides).");
 DEFINE_double(unseen_legs_upright_weight,
               pina::BodyFitOptions().unseen_legs_upright_weight,
               "When neither leg is in view (a close camera), pull the pelvis "
@@ -220,6 +225,10 @@ int Run() {
                        FLAGS_unseen_legs_upright_weight >= 0,
                    "--unseen_legs_upright_weight must not be negative, got ",
                    FLAGS_unseen_legs_upright_weight);
+  PINA_INPUT_CHECK(FLAGS_recovery_front_back_frames >= 0,
+                   "--recovery_front_back_frames must not be negative, got ",
+                   FLAGS_recovery_front_back_frames);
+  fit_options.recovery_front_back_frames = FLAGS_recovery_front_back_frames;
   fit_options.unseen_legs_upright_weight = FLAGS_unseen_legs_upright_weight;
   std::vector<FramePose> first_starts;
   Eigen::VectorXd initial_betas;

@@ -272,6 +272,38 @@ TEST(BodyPoser, RootRotatesAboutThePelvisJoint) {
   ExpectRowNear(turned, 1, origin + Eigen::Vector3d(0, 1, 0));
 }
 
+// The shipped body is left-right symmetric, so the mirrored pose puts every
+// joint at the mirror image (x -> -x about the pelvis) of its partner's.
+TEST(BodyPoser, MirroredPoseMirrorsTheDefaultBodysJoints) {
+  const BodyModel body = MakeDefaultBody();
+  const RestJoints rest = ComputeRestJoints(body, Eigen::VectorXd());
+  PoseVector pose;
+  for (int i = 0; i < kNumPoseParameters; ++i) {
+    pose[i] = 0.4 * std::sin(1.7 * i + 0.3);
+  }
+  const PoseVector mirrored_pose = MirrorBodyPose(pose);
+  const auto posed_joints = [&](const PoseVector& p) {
+    BoneTransforms<double> bones;
+    const Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+    ComputeBoneTransforms(
+        body.parents, rest, p.data(), translation.data(), &bones);
+    std::array<Eigen::Vector3d, kNumJoints> joints;
+    for (int j = 0; j < kNumJoints; ++j) {
+      joints[j] = bones[j] * rest.row(j).transpose().homogeneous();
+    }
+    return joints;
+  };
+  const auto joints = posed_joints(pose);
+  const auto mirrored = posed_joints(mirrored_pose);
+  const Eigen::Vector3d pelvis = joints[0];
+  for (int j = 0; j < kNumJoints; ++j) {
+    Eigen::Vector3d expected = joints[kMirroredJoints[j]] - pelvis;
+    expected.x() = -expected.x();
+    expected += pelvis;
+    EXPECT_LT((mirrored[j] - expected).norm(), 1e-9) << kJointNames[j];
+  }
+}
+
 TEST(BodyPoser, ZeroPoseReturnsTheShapedTemplate) {
   const BodyModel model = MakeRandomModel(50, 4, /*pose_blend_shapes=*/true, 1);
   const Eigen::VectorXd betas =

@@ -107,5 +107,22 @@ TEST(Skeleton, DaPoseSpreadsTheLegsOnly) {
   EXPECT_EQ(custom.norm(), std::sqrt(2 * 0.25 * 0.25));
 }
 
+TEST(Skeleton, MirroredJointsSwapLeftAndRight) {
+  for (int j = 0; j < kNumJoints; ++j) {
+    EXPECT_EQ(kMirroredJoints[j], JointIndex(Mirrored(kJointNames[j])))
+        << kJointNames[j];
+    EXPECT_EQ(kMirroredJoints[kMirroredJoints[j]], j);
+  }
+}
+
+TEST(Skeleton, MirroringTwiceGivesThePoseBackAndTheDaPoseIsSymmetric) {
+  PoseVector pose;
+  for (int i = 0; i < kNumPoseParameters; ++i)
+    pose[i] = std::sin(1.7 * i + 0.3);
+  EXPECT_EQ(MirrorBodyPose(MirrorBodyPose(pose)), pose);
+  EXPECT_NE(MirrorBodyPose(pose), pose);
+  EXPECT_EQ(MirrorBodyPose(DaPose()), DaPose());
+}
+
 }  // namespace
 }  // namespace pina

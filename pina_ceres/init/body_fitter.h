@@ -173,6 +173,12 @@ struct BodyFitOptions {
   // hypothesis with the lower summed score is kept (0 frames: off).
   double front_back_ratio = 1.25;
   int front_back_frames = 4;
+  // The same decision for a recovery that turns the body by more than 90
+  // degrees (a side view's front/back confusion): the turned recovery and
+  // the best fit keeping the tracked orientation are both tracked over this
+  // many frames from the recovered one, and the lower summed score wins
+  // (0 or 1: the recovered frame alone decides).
+  int recovery_front_back_frames = 6;
 
   // Evidence of the visible body in the observation (init/body_visibility.h)
   // and the free-space term: visible body vertices in front of the observed
@@ -186,12 +192,17 @@ struct BodyFitOptions {
   // min_visible_vertices visible at all). Loose clothing only hides body
   // parts, so it does not make a frame invalid; but some of the observed
   // points must lie near the body (min_near_fraction of them within
-  // clothing_margin), or a body pressed against a wall of points would pass.
-  // Whole-surface observations (meshes) use the fit error: FitRms <=
-  // max_fit_rms.
+  // clothing_margin), or a body pressed against a wall of points would pass;
+  // and the body must span the mask's rows (FrameAssessment::row_coverage at
+  // least min_row_coverage), or a body folded up inside a dress, every point
+  // outside it explained as clothing, would pass too (measured: 94-100 % in
+  // fitted frames of a dress, a skirt and naked subjects, 43-78 % in the
+  // frames where a body had sunk into a dress). Whole-surface observations
+  // (meshes) use the fit error: FitRms <= max_fit_rms.
   double max_in_front_fraction = 0.15;
   double min_explained_fraction = 0.08;
   double min_near_fraction = 0.1;
+  double min_row_coverage = 0.85;
   int min_visible_vertices = 60;
   double max_fit_rms = 0.03;
   // FitRms: the fit_error_fraction closest observed points.
@@ -210,6 +221,12 @@ struct FrameAssessment {
   double fit_rms = 0;           // FitRms, metres.
   double near_fraction = 0;     // Observed points near the body (FitRms).
   double outside_fraction = 0;  // Points beyond clothing_margin outside.
+  // The fraction of the mask's rows (those with at least 3 person pixels)
+  // that the posed body's projection reaches: clothing widens a silhouette
+  // and lengthens it a little, but the body spans it from head to foot, so a
+  // body that has folded up or sunk inside a garment leaves rows uncovered.
+  // 1 without a mask.
+  double row_coverage = 1;
   BodyEvidence evidence;
   // Per joint: its body part is seen (not hidden, inside the image) — a
   // joint whose subtree shows less than occluded_visible_fraction is not.
@@ -217,7 +234,9 @@ struct FrameAssessment {
   bool valid = false;
   // Lower is better; compares candidate poses of one frame: the capped RMS
   // over all points (FitRms) plus 0.05 m x the fraction of the visible body
-  // in front of the observation and 0.02 m x the fraction not explained.
+  // in front of the observation and 0.02 m x the fraction not explained
+  // (not the row coverage: as a cost it tilted the close camera's start,
+  // BENCHMARKS.md, issue 10, stop 14).
   double score = std::numeric_limits<double>::infinity();
 };
 
@@ -233,6 +252,16 @@ struct BodyFitResult {
   std::vector<std::array<bool, kNumJoints>> observed;
   int num_skipped = 0;    // Unusable frames (FrameObservation::usable()).
   int num_recovered = 0;  // Frames a recovery or the backward pass improved.
+  // Recoveries that turned the body by more than 90 degrees, weighed over
+  // the next frames against the best fit keeping the orientation
+  // (BodyFitOptions::recovery_front_back_frames), in frame order.
+  struct TurnDecision {
+    int frame = -1;
+    bool turned = false;      // The turn was kept.
+    double turned_score = 0;  // Mean FrameAssessment::score over the window.
+    double kept_score = 0;
+  };
+  std::vector<TurnDecision> turn_decisions;
   // From the start of the fit to the end of the first frame's (the start
   // search, the front/back hypotheses, its track), and to the end.
   double first_frame_seconds = 0;
@@ -394,12 +423,17 @@ class BodyFitter {
   // Short fits from the natural pose and the pose library at `tracked`'s
   // placement (and, with_automatic_start, from the automatic start); the
   // best fitted fully. Replaces `current` when it scores better (by a factor
-  // 1 + facing_bias when it turns the body by more than 90 degrees).
+  // 1 + facing_bias when it turns the body by more than 90 degrees). When
+  // the replacement turns the body and `kept` is not null, `kept` gets the
+  // best fit that keeps the tracked orientation (the best such candidate,
+  // fully fitted, or the tracked `current`), for a decision over the next
+  // frames.
   bool Recover(const FrameObservation& frame,
                const FramePose& tracked,
                const BetasVector& betas,
                bool with_automatic_start,
-               std::pair<FramePose, FrameAssessment>* current) const;
+               std::pair<FramePose, FrameAssessment>* current,
+               std::pair<FramePose, FrameAssessment>* kept = nullptr) const;
   // Short fits (search_outer/inner_iterations) of every start in parallel,
   // each with its own copy of `betas` (fitted when fit_shape); with their
   // scores (FrameAssessment::score at the fitted shape).
@@ -410,6 +444,9 @@ class BodyFitter {
       const BetasVector& betas,
       int first_margin_iteration,
       bool fit_shape) const;
+  // FrameAssessment::row_coverage of the posed body `mesh`.
+  double RowCoverage(const FrameObservation& frame,
+                     const TriangleMesh& mesh) const;
   // FindMeshEvidence with the fitter's camera and options.
   MeshEvidence Evidence(const TriangleMesh& mesh,
                         const FrameObservation& frame) const;

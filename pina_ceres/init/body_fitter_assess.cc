@@ -84,6 +84,34 @@ double BodyFitter::FitRms(const FrameObservation& frame,
   return std::sqrt(sum / count);
 }
 
+double BodyFitter::RowCoverage(const FrameObservation& frame,
+                               const TriangleMesh& mesh) const {
+  const std::vector<int>& rows = frame.mask_row_pixels;
+  if (rows.empty()) return 1;
+  constexpr int kMinRowPixels = 3;
+  std::vector<char> reached(rows.size(), 0);
+  for (const Eigen::Vector3d& vertex : mesh.vertices) {
+    const Eigen::Vector3d in_camera = cam_from_world_ * vertex;
+    if (in_camera.z() <= 0) continue;
+    const double v = camera_.fy * in_camera.y() / in_camera.z() + camera_.cy;
+    const int row = static_cast<int>(std::lround(v));
+    // The rows next to a vertex's count too: the mesh's vertices lie a few
+    // pixels apart at a distant camera.
+    for (int r = std::max(0, row - 2);
+         r <= std::min<int>(row + 2, static_cast<int>(rows.size()) - 1);
+         ++r) {
+      reached[r] = 1;
+    }
+  }
+  int mask_rows = 0, covered = 0;
+  for (size_t r = 0; r < rows.size(); ++r) {
+    if (rows[r] < kMinRowPixels) continue;
+    ++mask_rows;
+    covered += reached[r];
+  }
+  return mask_rows > 0 ? static_cast<double>(covered) / mask_rows : 1.0;
+}
+
 FrameAssessment BodyFitter::Assess(const FrameObservation& frame,
                                    const FramePose& pose,
                                    const BetasVector& betas) const {
@@ -115,12 +143,14 @@ FrameAssessment BodyFitter::Assess(const FrameObservation& frame,
         seen.push_back(visible.vertices[i]);
       }
     }
+    assessment.row_coverage = RowCoverage(frame, mesh);
     const BodyEvidence& counts = assessment.evidence = CountEvidence(evidence);
     assessment.valid =
         counts.visible >= options_.min_visible_vertices &&
         counts.in_front_fraction() <= options_.max_in_front_fraction &&
         counts.explained_fraction() >= options_.min_explained_fraction &&
-        assessment.near_fraction >= options_.min_near_fraction;
+        assessment.near_fraction >= options_.min_near_fraction &&
+        assessment.row_coverage >= options_.min_row_coverage;
     // A tenth of the body in front costs 5 mm, half of it unexplained 1 cm.
     assessment.score = capped_rms + 0.05 * counts.in_front_fraction() +
                        0.02 * (1 - counts.explained_fraction());

@@ -123,6 +123,8 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
                      std::round(100 * assessed[f].evidence.in_front_fraction()))
               << "%, points near "
               << static_cast<int>(std::round(100 * assessed[f].near_fraction))
+              << "%, rows covered "
+              << static_cast<int>(std::round(100 * assessed[f].row_coverage))
               << "%" << (assessed[f].valid ? "" : " (invalid)") << ", "
               << seconds << " s";
   };
@@ -156,73 +158,158 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
     }
   }
   result.first_starts = first_starts;
-  // Tracks usable frames [0, end) forward from `first`; returns the summed
-  // score.
-  bool final_pass = false;  // The last forward pass times its first frame.
-  const auto forward = [&](const FramePose& first,
-                           int end,
-                           BetasVector* track_betas) {
-    double score_sum = 0;
-    double rms_sum = 0;
+  // A tracking hypothesis: the poses and assessments of the frames tracked so
+  // far (indexed by frame), the last valid usable index and the sums the
+  // poor-track test and the front/back decisions use.
+  struct Hypothesis {
+    std::vector<FramePose> poses;
+    std::vector<FrameAssessment> assessed;
+    BetasVector betas;
     int last_good = -1;
-    for (int u = 0; u < end; ++u) {
-      const auto frame_start = std::chrono::steady_clock::now();
-      const int f = usable[u];
-      FramePose predicted = first;
-      const FramePose* previous = nullptr;  // Set when `predicted` differs.
-      if (u > 0) {
-        const int from = usable[last_good >= 0 ? last_good : u - 1];
-        predicted = poses[from];
-        if (last_good == u - 1 && u >= 2 && assessed[usable[u - 2]].valid) {
-          previous = &poses[from];
-          predicted = Extrapolate(poses[usable[u - 1]],
-                                  poses[usable[u - 2]],
-                                  assessed[usable[u - 1]].observed);
-        }
-      }
-      std::pair<FramePose, FrameAssessment> tracked =
-          Track(frames[f], predicted, false, track_betas);
-      if (u == 0 && options_.fit_shape) {
-        tracked = Track(frames[f], tracked.first, true, track_betas);
-      }
-      const double reinit_rms =
-          u == 0 ? std::numeric_limits<double>::infinity()
-                 : std::max(options_.reinit_min_rms,
-                            options_.reinit_factor * rms_sum / u);
-      const auto poor = [&] {
-        return u > 0 &&
-               (!tracked.second.valid || tracked.second.fit_rms > reinit_rms);
-      };
-      if (poor() && previous != nullptr) {
-        // At a turning point of the motion (the bottom of a squat) the
-        // extrapolation overshoots twice the step: the previous pose itself.
-        BetasVector scratch = *track_betas;
-        const std::pair<FramePose, FrameAssessment> again =
-            Track(frames[f], *previous, false, &scratch);
-        if (again.second.score < tracked.second.score) tracked = again;
-      }
-      if (poor()) {
-        if (options_.verbose) {
-          LOG(INFO) << frames[f].name << ": tracking poor (fit rms "
-                    << 1e3 * tracked.second.fit_rms << " mm, limit "
-                    << 1e3 * reinit_rms << " mm"
-                    << (tracked.second.valid ? "" : ", invalid")
-                    << "), recovering";
-        }
-        if (Recover(frames[f], tracked.first, *track_betas, true, &tracked)) {
-          ++result.num_recovered;
-        }
-      }
-      poses[f] = tracked.first;
-      assessed[f] = tracked.second;
-      rms_sum += assessed[f].fit_rms;
-      score_sum += assessed[f].score;
-      if (assessed[f].valid) last_good = u;
-      progress(u, "tracking", Seconds(frame_start));
-      if (final_pass && u == 0) result.first_frame_seconds = Seconds(start);
-    }
-    return score_sum;
+    double rms_sum = 0;
+    double score_sum = 0;
   };
+  struct Tracked {
+    std::pair<FramePose, FrameAssessment> fit;
+    bool recovered = false;
+    // Set when a recovery turned the body by more than 90 degrees: the best
+    // fit that keeps the tracked orientation.
+    bool turned = false;
+    std::pair<FramePose, FrameAssessment> kept;
+  };
+  // Tracks usable frame u of hypothesis `h` (frames before u tracked) from
+  // `first` (u = 0), the previous valid frame or the extrapolation of the
+  // last two; recovers a poor track when `recover`. Does not change `h` but
+  // its betas.
+  const auto track_frame = [&](const FramePose& first,
+                               int u,
+                               bool recover,
+                               Hypothesis* h) {
+    const int f = usable[u];
+    FramePose predicted = first;
+    const FramePose* previous = nullptr;  // Set when `predicted` differs.
+    if (u > 0) {
+      const int from = usable[h->last_good >= 0 ? h->last_good : u - 1];
+      predicted = h->poses[from];
+      if (h->last_good == u - 1 && u >= 2 && h->assessed[usable[u - 2]].valid) {
+        previous = &h->poses[from];
+        predicted = Extrapolate(h->poses[usable[u - 1]],
+                                h->poses[usable[u - 2]],
+                                h->assessed[usable[u - 1]].observed);
+      }
+    }
+    Tracked tracked;
+    tracked.fit = Track(frames[f], predicted, false, &h->betas);
+    if (u == 0 && options_.fit_shape) {
+      tracked.fit = Track(frames[f], tracked.fit.first, true, &h->betas);
+    }
+    const double reinit_rms =
+        u == 0 ? std::numeric_limits<double>::infinity()
+               : std::max(options_.reinit_min_rms,
+                          options_.reinit_factor * h->rms_sum / u);
+    const auto poor = [&] {
+      return u > 0 && (!tracked.fit.second.valid ||
+                       tracked.fit.second.fit_rms > reinit_rms);
+    };
+    if (poor() && previous != nullptr) {
+      // At a turning point of the motion (the bottom of a squat) the
+      // extrapolation overshoots twice the step: the previous pose itself.
+      BetasVector scratch = h->betas;
+      const std::pair<FramePose, FrameAssessment> again =
+          Track(frames[f], *previous, false, &scratch);
+      if (again.second.score < tracked.fit.second.score) tracked.fit = again;
+    }
+    if (recover && poor()) {
+      if (options_.verbose) {
+        LOG(INFO) << frames[f].name << ": tracking poor (fit rms "
+                  << 1e3 * tracked.fit.second.fit_rms << " mm, limit "
+                  << 1e3 * reinit_rms << " mm"
+                  << (tracked.fit.second.valid ? "" : ", invalid")
+                  << "), recovering";
+      }
+      tracked.kept.second.score = std::numeric_limits<double>::infinity();
+      const FramePose lost = tracked.fit.first;
+      tracked.recovered =
+          Recover(frames[f], lost, h->betas, true, &tracked.fit, &tracked.kept);
+      tracked.turned =
+          tracked.recovered && std::isfinite(tracked.kept.second.score);
+    }
+    return tracked;
+  };
+  const auto commit = [&](int u,
+                          const std::pair<FramePose, FrameAssessment>& fit,
+                          Hypothesis* h) {
+    const int f = usable[u];
+    h->poses[f] = fit.first;
+    h->assessed[f] = fit.second;
+    h->rms_sum += fit.second.fit_rms;
+    h->score_sum += fit.second.score;
+    if (fit.second.valid) h->last_good = u;
+  };
+  // Tracks usable frames [0, end) forward from `first` into poses and
+  // assessed; returns the summed score.
+  bool final_pass = false;  // The last forward pass times its first frame.
+  const auto forward =
+      [&](const FramePose& first, int end, BetasVector* track_betas) {
+        Hypothesis h{poses, assessed, *track_betas};
+        for (int u = 0; u < end;) {
+          const auto frame_start = std::chrono::steady_clock::now();
+          const Tracked tracked = track_frame(first, u, true, &h);
+          if (tracked.recovered) ++result.num_recovered;
+          const int window_end =
+              std::min(end, u + options_.recovery_front_back_frames);
+          if (!tracked.turned || window_end <= u + 1) {
+            commit(u, tracked.fit, &h);
+            poses[usable[u]] = h.poses[usable[u]];
+            assessed[usable[u]] = h.assessed[usable[u]];
+            progress(u, "tracking", Seconds(frame_start));
+            if (final_pass && u == 0)
+              result.first_frame_seconds = Seconds(start);
+            ++u;
+            continue;
+          }
+          // The recovery turned the body: track both orientations over the next
+          // frames, without recoveries (which would let either escape to the
+          // other), and keep the one that fits them better: a side view cannot
+          // tell front from back, and a body does not turn half a circle in one
+          // frame. Only the recovered frame keeps the decision; the next frames
+          // are tracked from it as usual.
+          Hypothesis turned = h, kept = h;
+          commit(u, tracked.fit, &turned);
+          commit(u, tracked.kept, &kept);
+          for (int v = u + 1; v < window_end; ++v) {
+            for (Hypothesis* other : {&turned, &kept}) {
+              const Tracked next = track_frame(first, v, false, other);
+              commit(v, next.fit, other);
+            }
+          }
+          const double turned_score = turned.score_sum - h.score_sum;
+          const double kept_score = kept.score_sum - h.score_sum;
+          const bool turn = turned_score < kept_score;
+          if (options_.verbose) {
+            LOG(INFO) << frames[usable[u]].name
+                      << ": the recovery turns the body; "
+                      << "frames " << u + 1 << "-" << window_end << " score "
+                      << 1e3 * turned_score / (window_end - u) << " mm turned, "
+                      << 1e3 * kept_score / (window_end - u)
+                      << " mm keeping the orientation"
+                      << (turn ? " (turned)" : " (orientation kept)");
+          }
+          if (final_pass) {
+            result.turn_decisions.push_back({usable[u],
+                                             turn,
+                                             turned_score / (window_end - u),
+                                             kept_score / (window_end - u)});
+          }
+          commit(u, turn ? tracked.fit : tracked.kept, &h);
+          poses[usable[u]] = h.poses[usable[u]];
+          assessed[usable[u]] = h.assessed[usable[u]];
+          progress(u, "tracking", Seconds(frame_start));
+          ++u;
+        }
+        *track_betas = h.betas;
+        return h.score_sum;
+      };
   const int front_back_end = std::min(num_usable, options_.front_back_frames);
   if (first_starts.size() > 1 && front_back_end > 1) {
     BetasVector betas_a = betas, betas_b = betas;

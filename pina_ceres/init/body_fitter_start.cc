@@ -275,7 +275,8 @@ bool BodyFitter::Recover(const FrameObservation& frame,
                          const FramePose& tracked,
                          const BetasVector& betas,
                          bool with_automatic_start,
-                         std::pair<FramePose, FrameAssessment>* current) const {
+                         std::pair<FramePose, FrameAssessment>* current,
+                         std::pair<FramePose, FrameAssessment>* kept) const {
   // Starts at the tracked placement: the natural pose and the library.
   // Each also placed for its own extent (StartPlacements: a squat's pelvis
   // is lower than a standing pose's) when that moves it by more than 3 cm.
@@ -337,16 +338,58 @@ bool BodyFitter::Recover(const FrameObservation& frame,
   // front/back confusion of a side view, where the automatic start's bias
   // towards facing the camera is wrong) must fit clearly better: the
   // sequence decides, not one frame.
-  const double turn =
-      Eigen::AngleAxisd(AxisAngleToRotation(tracked.pose.data()).transpose() *
-                        AxisAngleToRotation(recovered.first.pose.data()))
-          .angle();
-  const double required = turn > 90 * kDegree ? 1 + options_.facing_bias : 1.0;
-  if (recovered.second.score * required < current->second.score) {
-    *current = recovered;
-    return true;
+  const auto turned = [&](const FramePose& pose) {
+    return Eigen::AngleAxisd(
+               AxisAngleToRotation(tracked.pose.data()).transpose() *
+               AxisAngleToRotation(pose.pose.data()))
+               .angle() > 90 * kDegree;
+  };
+  const bool turns = turned(recovered.first);
+  const double required = turns ? 1 + options_.facing_bias : 1.0;
+  if (recovered.second.score * required >= current->second.score) {
+    return false;
   }
-  return false;
+  if (turns && kept != nullptr) {
+    // The alternative the caller weighs over the next frames: the best
+    // candidate that keeps the tracked orientation, fully fitted, or the
+    // tracked pose when it fits better (or no candidate keeps it).
+    *kept = *current;
+    const auto best_kept = std::min_element(
+        candidates.begin(),
+        candidates.end(),
+        [&](const auto& a, const auto& b) {
+          const bool a_turns = turned(a.first), b_turns = turned(b.first);
+          if (a_turns != b_turns) return b_turns;
+          return a.second < b.second;
+        });
+    // And the recovered pose's front/back mirror image (left and right
+    // swapped, then turned half a circle about the vertical through the
+    // pelvis): the same side view with the limbs it fitted in the same
+    // places, facing the other way — the confusion of a side view when the
+    // track was lost lagging behind a turn.
+    const Eigen::Vector3d up =
+        (cam_from_world_.inverse().linear() * Eigen::Vector3d(0, -1, 0))
+            .normalized();
+    FramePose mirrored = recovered.first;
+    mirrored.pose = MirrorBodyPose(recovered.first.pose);
+    const Eigen::AngleAxisd mirrored_root(
+        Eigen::AngleAxisd(M_PI, up).toRotationMatrix() *
+        AxisAngleToRotation(recovered.first.pose.data()));
+    mirrored.pose.head<3>() = mirrored_root.angle() * mirrored_root.axis();
+    std::vector<FramePose> kept_starts = {mirrored};
+    if (!turned(best_kept->first)) kept_starts.push_back(best_kept->first);
+    for (const FramePose& kept_start : kept_starts) {
+      if (turned(kept_start)) continue;
+      BetasVector kept_betas = betas;
+      std::pair<FramePose, FrameAssessment> fitted =
+          Track(frame, kept_start, false, &kept_betas);
+      if (!turned(fitted.first) && fitted.second.score < kept->second.score) {
+        *kept = std::move(fitted);
+      }
+    }
+  }
+  *current = recovered;
+  return true;
 }
 
 }  // namespace pina

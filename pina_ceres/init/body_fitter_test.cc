@@ -9,6 +9,7 @@
 
 #include "pina_ceres/body/default_body.h"
 #include "pina_ceres/init/init_test_util.h"
+#include "pina_ceres/init/pose_library.h"
 #include "pina_ceres/synth/synthetic_sequence.h"
 #include "tests/test_util.h"
 
@@ -578,6 +579,96 @@ TEST(BodyFitter, UnseenLegsKeepThePelvisUprightAndSeenLegsAreUntouched) {
   const FramePose without_pull = fit(whole, tilted, 0.0, &hold);
   EXPECT_EQ(with_pull.pose, without_pull.pose);
   EXPECT_EQ(with_pull.translation, without_pull.translation);
+}
+
+// A recovery that turns the body is weighed over the next frames against the
+// best fit keeping the orientation (BodyFitOptions::recovery_front_back_frames)
+// and must not hide a real turn: five frames, arms forward, the first two
+// facing the camera and the last three facing away (frames lost in between).
+// Frame 2's tracking is poor, its recovery turns the body, the next frames
+// confirm it, and every frame ends facing its true way (measured: 8.1 mm
+// turned against 16.7 keeping the orientation; roots 12-40 degrees off, the
+// joint pass's temporal smoothness pulling frames 1 and 2 towards each other
+// across the jump, so the bound is 60 degrees, a third of a flip).
+TEST(BodyFitter, ATurnTheNextFramesConfirmIsKept) {
+  BodyFitOptions options = FastOptions();
+  options.use_pose_library = false;  // The yaws suffice; keeps it fast.
+  PoseVector arms_forward = NaturalPose();
+  for (const LibraryPose& library : PoseLibrary()) {
+    if (library.name == "arms_forward") arms_forward = library.pose;
+  }
+  SyntheticSequenceOptions sequence = SmallSequence("naked", "clean");
+  sequence.poses.poses.assign(5, arms_forward);
+  sequence.poses.translations.assign(5, Eigen::Vector3d::Zero());
+  for (int f = 2; f < 5; ++f) {
+    sequence.poses.poses[f].head<3>() = Eigen::Vector3d(0, M_PI, 0);
+  }
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(Body(), sequence, dir);
+  const std::vector<FrameObservation> frames =
+      LoadSyntheticFrames(dir, sequence, options.max_points);
+  FramePose first;
+  first.pose = arms_forward;
+  const BodyFitter fitter(
+      Body(), sequence.camera, SyntheticCamFromWorld(sequence), options);
+  const BodyFitResult fit = fitter.Fit(frames, &first, Eigen::VectorXd());
+  ASSERT_EQ(fit.turn_decisions.size(), 1u);
+  const BodyFitResult::TurnDecision& decision = fit.turn_decisions[0];
+  std::printf("frame %d: %.2f mm turned, %.2f mm keeping the orientation\n",
+              decision.frame,
+              1e3 * decision.turned_score,
+              1e3 * decision.kept_score);
+  EXPECT_EQ(decision.frame, 2);
+  EXPECT_TRUE(decision.turned);
+  EXPECT_LT(decision.turned_score, decision.kept_score);
+  for (int f = 0; f < 5; ++f) {
+    const double error =
+        JointAngle(fit.poses.poses[f], sequence.poses.poses[f], 0);
+    std::printf("frame %d: root %.1f deg from the truth\n", f, error / kDegree);
+    EXPECT_LT(error, 60 * kDegree) << "frame " << f;
+  }
+}
+
+// A body that has sunk into a wide dress (legs folded under it, so that every
+// observed point outside it passes for clothing) leaves the mask's rows above
+// and below it uncovered: the frame is invalid, while the true body under the
+// dress spans the mask from head to foot
+// (measured: 99 % of the rows for the truth, 74 % for the body squatting
+// 45 cm lower).
+TEST(BodyFitter, ABodySunkIntoADressLeavesTheMasksRowsUncoveredAndIsInvalid) {
+  BodyFitOptions options = FastOptions();
+  options.clothing_aware = true;
+  SyntheticSequenceOptions sequence = SmallSequence("dress", "kinect");
+  sequence.poses.poses.resize(1);
+  sequence.poses.translations.resize(1);
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(Body(), sequence, dir);
+  const FrameObservation frame =
+      LoadSyntheticFrames(dir, sequence, options.max_points).at(0);
+  const BodyFitter fitter(
+      Body(), sequence.camera, SyntheticCamFromWorld(sequence), options);
+  FramePose truth;
+  truth.pose = sequence.poses.poses[0];
+  truth.translation = sequence.poses.translations[0];
+  FramePose sunk = truth;
+  PoseVector squat = NaturalPose();
+  for (const LibraryPose& library : PoseLibrary()) {
+    if (library.name == "squat") squat = library.pose;
+  }
+  sunk.pose.tail<kNumBodyPoseParameters>() =
+      squat.tail<kNumBodyPoseParameters>();
+  sunk.translation.y() -= 0.45;
+  const FrameAssessment true_fit =
+      fitter.Assess(frame, truth, BetasVector::Zero());
+  const FrameAssessment sunk_fit =
+      fitter.Assess(frame, sunk, BetasVector::Zero());
+  std::printf("rows covered: %.0f %% by the truth, %.0f %% by the sunk body\n",
+              100 * true_fit.row_coverage,
+              100 * sunk_fit.row_coverage);
+  EXPECT_GT(true_fit.row_coverage, 0.95);
+  EXPECT_TRUE(true_fit.valid);
+  EXPECT_LT(sunk_fit.row_coverage, options.min_row_coverage);
+  EXPECT_FALSE(sunk_fit.valid);
 }
 
 }  // namespace

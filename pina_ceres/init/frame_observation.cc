@@ -110,6 +110,12 @@ FrameObservation MakeFrameObservation(
   }
   const Image<uint8_t>& person = mask != nullptr ? *mask : valid;
   frame.mask_distance = std::make_shared<MaskDistanceMap>(person);
+  frame.mask_row_pixels.assign(person.height, 0);
+  for (int y = 0; y < person.height; ++y) {
+    for (int x = 0; x < person.width; ++x) {
+      frame.mask_row_pixels[y] += person.at(x, y) != 0;
+    }
+  }
   if (thin_part_width > 0) {
     frame.on_thin_part = OnThinPart(person,
                                     points_in_camera,

@@ -26,6 +26,9 @@ struct FrameObservation {
   std::vector<Eigen::Vector3d> points;
   std::string skip_reason;
   std::shared_ptr<const MaskDistanceMap> mask_distance;
+  // Per image row, the number of person pixels (empty without a mask
+  // distance): what FrameAssessment::row_coverage measures the body against.
+  std::vector<int> mask_row_pixels;
   // Per point (empty: unknown): whether its pixel lies on a long part of the
   // person's silhouette narrower than kThinPartWidth (an arm, a shin below a
   // hem). Clothing is broad (a skirt, a coat's tails) and a limb is thin and
