@@ -788,7 +788,11 @@ void NetworkStep(const AvatarContext& context,
   solver_options.callbacks.push_back(callback);
   ceres::GradientProblemSolver::Summary summary;
   ceres::Solve(solver_options, problem, free.data(), &summary);
-  VLOG(1) << "networks: " << summary.BriefReport();
+  // The evaluations per iteration show how hard the line search worked (a
+  // slow network step is one whose steps shrink, BENCHMARKS.md, issue 11).
+  VLOG(1) << "networks: " << summary.BriefReport() << ", "
+          << summary.num_cost_evaluations << " cost and "
+          << summary.num_gradient_evaluations << " gradient evaluations";
   if (summary.IsSolutionUsable()) {
     std::copy(free.begin(), free.begin() + num_shape, shape_weights.begin());
     std::copy(free.begin() + num_shape, free.end(), skinning_weights.begin());
