@@ -202,6 +202,11 @@ MeshEvidence BodyFitter::Evidence(const TriangleMesh& mesh,
                           options_.evidence);
 }
 
+Eigen::Vector3d BodyFitter::WorldUp() const {
+  return (cam_from_world_.inverse().linear() * Eigen::Vector3d(0, -1, 0))
+      .normalized();
+}
+
 int BodyFitter::Threads(int requested) const {
   if (requested > 0) return requested;
   return options_.num_threads > 0 ? options_.num_threads : NumThreads();
@@ -450,13 +455,10 @@ void BodyFitter::AddPrior(const std::array<double, kNumJoints>& hold_weights,
       std::min(hold_weights[kLeftHip], hold_weights[kRightHip]) /
       options_.occluded_hold_weight;
   if (unseen <= 0) return;
-  const Eigen::Vector3d world_up =
-      (cam_from_world_.inverse().linear() * Eigen::Vector3d(0, -1, 0))
-          .normalized();
   parts->problem->AddResidualBlock(
       new UprightCost(options_.unseen_legs_upright_weight * unseen,
                       Eigen::Vector3d::UnitY(),
-                      world_up),
+                      WorldUp()),
       nullptr,
       pose->pose.data());
 }

@@ -49,6 +49,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -433,7 +434,8 @@ class BodyFitter {
                const BetasVector& betas,
                bool with_automatic_start,
                std::pair<FramePose, FrameAssessment>* current,
-               std::pair<FramePose, FrameAssessment>* kept = nullptr) const;
+               std::optional<std::pair<FramePose, FrameAssessment>>* kept =
+                   nullptr) const;
   // Short fits (search_outer/inner_iterations) of every start in parallel,
   // each with its own copy of `betas` (fitted when fit_shape); with their
   // scores (FrameAssessment::score at the fitted shape).
@@ -451,6 +453,8 @@ class BodyFitter {
   MeshEvidence Evidence(const TriangleMesh& mesh,
                         const FrameObservation& frame) const;
   int Threads(int requested) const;
+  // The world's up direction: the camera's -y.
+  Eigen::Vector3d WorldUp() const;
 
   const BodyModel& body_;
   BodyFitModel fit_model_;

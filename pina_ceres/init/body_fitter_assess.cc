@@ -93,8 +93,8 @@ double BodyFitter::RowCoverage(const FrameObservation& frame,
   for (const Eigen::Vector3d& vertex : mesh.vertices) {
     const Eigen::Vector3d in_camera = cam_from_world_ * vertex;
     if (in_camera.z() <= 0) continue;
-    const double v = camera_.fy * in_camera.y() / in_camera.z() + camera_.cy;
-    const int row = static_cast<int>(std::lround(v));
+    const int row =
+        static_cast<int>(std::lround(camera_.Project(in_camera).y()));
     // The rows next to a vertex's count too: the mesh's vertices lie a few
     // pixels apart at a distant camera.
     for (int r = std::max(0, row - 2);

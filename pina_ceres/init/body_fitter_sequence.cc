@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -172,18 +173,18 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
   struct Tracked {
     std::pair<FramePose, FrameAssessment> fit;
     bool recovered = false;
-    // Set when a recovery turned the body by more than 90 degrees: the best
-    // fit that keeps the tracked orientation.
-    bool turned = false;
-    std::pair<FramePose, FrameAssessment> kept;
+    // Set when a recovery turned the body by more than 90 degrees (and the
+    // caller weighs turns): the best fit that keeps the tracked orientation.
+    std::optional<std::pair<FramePose, FrameAssessment>> kept;
   };
   // Tracks usable frame u of hypothesis `h` (frames before u tracked) from
   // `first` (u = 0), the previous valid frame or the extrapolation of the
-  // last two; recovers a poor track when `recover`. Does not change `h` but
-  // its betas.
+  // last two; recovers a poor track when `recover`, with the alternative to a
+  // turning recovery when `weigh_turns`. Does not change `h` but its betas.
   const auto track_frame = [&](const FramePose& first,
                                int u,
                                bool recover,
+                               bool weigh_turns,
                                Hypothesis* h) {
     const int f = usable[u];
     FramePose predicted = first;
@@ -227,12 +228,13 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
                   << (tracked.fit.second.valid ? "" : ", invalid")
                   << "), recovering";
       }
-      tracked.kept.second.score = std::numeric_limits<double>::infinity();
       const FramePose lost = tracked.fit.first;
-      tracked.recovered =
-          Recover(frames[f], lost, h->betas, true, &tracked.fit, &tracked.kept);
-      tracked.turned =
-          tracked.recovered && std::isfinite(tracked.kept.second.score);
+      tracked.recovered = Recover(frames[f],
+                                  lost,
+                                  h->betas,
+                                  true,
+                                  &tracked.fit,
+                                  weigh_turns ? &tracked.kept : nullptr);
     }
     return tracked;
   };
@@ -249,67 +251,60 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
   // Tracks usable frames [0, end) forward from `first` into poses and
   // assessed; returns the summed score.
   bool final_pass = false;  // The last forward pass times its first frame.
-  const auto forward =
-      [&](const FramePose& first, int end, BetasVector* track_betas) {
-        Hypothesis h{poses, assessed, *track_betas};
-        for (int u = 0; u < end;) {
-          const auto frame_start = std::chrono::steady_clock::now();
-          const Tracked tracked = track_frame(first, u, true, &h);
-          if (tracked.recovered) ++result.num_recovered;
-          const int window_end =
-              std::min(end, u + options_.recovery_front_back_frames);
-          if (!tracked.turned || window_end <= u + 1) {
-            commit(u, tracked.fit, &h);
-            poses[usable[u]] = h.poses[usable[u]];
-            assessed[usable[u]] = h.assessed[usable[u]];
-            progress(u, "tracking", Seconds(frame_start));
-            if (final_pass && u == 0)
-              result.first_frame_seconds = Seconds(start);
-            ++u;
-            continue;
+  const auto forward = [&](const FramePose& first,
+                           int end,
+                           BetasVector* track_betas) {
+    Hypothesis h{poses, assessed, *track_betas};
+    for (int u = 0; u < end; ++u) {
+      const auto frame_start = std::chrono::steady_clock::now();
+      const int window_end =
+          std::min(end, u + options_.recovery_front_back_frames);
+      const Tracked tracked =
+          track_frame(first, u, true, window_end > u + 1, &h);
+      if (tracked.recovered) ++result.num_recovered;
+      bool turn = true;
+      if (tracked.kept.has_value()) {
+        // The recovery turned the body: track both orientations over the
+        // next frames, without recoveries (which would let either escape
+        // to the other), and keep the one that fits them better: a side
+        // view cannot tell front from back, and a body does not turn half
+        // a circle in one frame. Only the recovered frame keeps the
+        // decision; the next frames are tracked from it as usual.
+        Hypothesis turned = h, kept = h;
+        commit(u, tracked.fit, &turned);
+        commit(u, *tracked.kept, &kept);
+        for (int v = u + 1; v < window_end; ++v) {
+          for (Hypothesis* other : {&turned, &kept}) {
+            commit(v, track_frame(first, v, false, false, other).fit, other);
           }
-          // The recovery turned the body: track both orientations over the next
-          // frames, without recoveries (which would let either escape to the
-          // other), and keep the one that fits them better: a side view cannot
-          // tell front from back, and a body does not turn half a circle in one
-          // frame. Only the recovered frame keeps the decision; the next frames
-          // are tracked from it as usual.
-          Hypothesis turned = h, kept = h;
-          commit(u, tracked.fit, &turned);
-          commit(u, tracked.kept, &kept);
-          for (int v = u + 1; v < window_end; ++v) {
-            for (Hypothesis* other : {&turned, &kept}) {
-              const Tracked next = track_frame(first, v, false, other);
-              commit(v, next.fit, other);
-            }
-          }
-          const double turned_score = turned.score_sum - h.score_sum;
-          const double kept_score = kept.score_sum - h.score_sum;
-          const bool turn = turned_score < kept_score;
-          if (options_.verbose) {
-            LOG(INFO) << frames[usable[u]].name
-                      << ": the recovery turns the body; "
-                      << "frames " << u + 1 << "-" << window_end << " score "
-                      << 1e3 * turned_score / (window_end - u) << " mm turned, "
-                      << 1e3 * kept_score / (window_end - u)
-                      << " mm keeping the orientation"
-                      << (turn ? " (turned)" : " (orientation kept)");
-          }
-          if (final_pass) {
-            result.turn_decisions.push_back({usable[u],
-                                             turn,
-                                             turned_score / (window_end - u),
-                                             kept_score / (window_end - u)});
-          }
-          commit(u, turn ? tracked.fit : tracked.kept, &h);
-          poses[usable[u]] = h.poses[usable[u]];
-          assessed[usable[u]] = h.assessed[usable[u]];
-          progress(u, "tracking", Seconds(frame_start));
-          ++u;
         }
-        *track_betas = h.betas;
-        return h.score_sum;
-      };
+        const double turned_score =
+            (turned.score_sum - h.score_sum) / (window_end - u);
+        const double kept_score =
+            (kept.score_sum - h.score_sum) / (window_end - u);
+        turn = turned_score < kept_score;
+        if (options_.verbose) {
+          LOG(INFO) << frames[usable[u]].name
+                    << ": the recovery turns the body; frames " << u + 1 << "-"
+                    << window_end << " score " << 1e3 * turned_score
+                    << " mm turned, " << 1e3 * kept_score
+                    << " mm keeping the orientation"
+                    << (turn ? " (turned)" : " (orientation kept)");
+        }
+        if (final_pass) {
+          result.turn_decisions.push_back(
+              {usable[u], turn, turned_score, kept_score});
+        }
+      }
+      commit(u, turn ? tracked.fit : *tracked.kept, &h);
+      poses[usable[u]] = h.poses[usable[u]];
+      assessed[usable[u]] = h.assessed[usable[u]];
+      progress(u, "tracking", Seconds(frame_start));
+      if (final_pass && u == 0) result.first_frame_seconds = Seconds(start);
+    }
+    *track_betas = h.betas;
+    return h.score_sum;
+  };
   const int front_back_end = std::min(num_usable, options_.front_back_frames);
   if (first_starts.size() > 1 && front_back_end > 1) {
     BetasVector betas_a = betas, betas_b = betas;

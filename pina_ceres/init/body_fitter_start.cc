@@ -24,8 +24,7 @@ constexpr double kDegree = M_PI / 180.0;
 
 double BodyFitter::FacingBias(const FramePose& pose) const {
   const Eigen::Isometry3d world_from_cam = cam_from_world_.inverse();
-  const Eigen::Vector3d up =
-      (world_from_cam.linear() * Eigen::Vector3d(0, -1, 0)).normalized();
+  const Eigen::Vector3d up = WorldUp();
   Eigen::Vector3d forward =
       AxisAngleToRotation(pose.pose.data()) * Eigen::Vector3d::UnitZ();
   Eigen::Vector3d to_camera = world_from_cam.translation() - pose.translation;
@@ -48,8 +47,7 @@ std::vector<Eigen::Vector3d> BodyFitter::StartPlacements(
     const BetasVector& betas) const {
   CHECK(frame.usable());
   const Eigen::Isometry3d world_from_cam = cam_from_world_.inverse();
-  const Eigen::Vector3d up =
-      (world_from_cam.linear() * Eigen::Vector3d(0, -1, 0)).normalized();
+  const Eigen::Vector3d up = WorldUp();
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   double cloud_top = -std::numeric_limits<double>::infinity();
   double cloud_bottom = std::numeric_limits<double>::infinity();
@@ -139,8 +137,7 @@ std::vector<std::pair<FramePose, double>> BodyFitter::AutomaticStartCandidates(
   for (const Eigen::Vector3d& p : frame.points) centroid += p;
   centroid /= frame.points.size();
   const Eigen::Isometry3d world_from_cam = cam_from_world_.inverse();
-  const Eigen::Vector3d up =
-      (world_from_cam.linear() * Eigen::Vector3d(0, -1, 0)).normalized();
+  const Eigen::Vector3d up = WorldUp();
   Eigen::Vector3d forward =
       frame.whole_surface
           ? -(world_from_cam.linear() * Eigen::Vector3d::UnitZ())
@@ -271,12 +268,13 @@ std::vector<std::pair<FramePose, double>> BodyFitter::AutomaticStartCandidates(
   return candidates;
 }
 
-bool BodyFitter::Recover(const FrameObservation& frame,
-                         const FramePose& tracked,
-                         const BetasVector& betas,
-                         bool with_automatic_start,
-                         std::pair<FramePose, FrameAssessment>* current,
-                         std::pair<FramePose, FrameAssessment>* kept) const {
+bool BodyFitter::Recover(
+    const FrameObservation& frame,
+    const FramePose& tracked,
+    const BetasVector& betas,
+    bool with_automatic_start,
+    std::pair<FramePose, FrameAssessment>* current,
+    std::optional<std::pair<FramePose, FrameAssessment>>* kept) const {
   // Starts at the tracked placement: the natural pose and the library.
   // Each also placed for its own extent (StartPlacements: a squat's pelvis
   // is lower than a standing pose's) when that moves it by more than 3 cm.
@@ -354,6 +352,7 @@ bool BodyFitter::Recover(const FrameObservation& frame,
     // candidate that keeps the tracked orientation, fully fitted, or the
     // tracked pose when it fits better (or no candidate keeps it).
     *kept = *current;
+    std::pair<FramePose, FrameAssessment>& best = **kept;
     const auto best_kept = std::min_element(
         candidates.begin(),
         candidates.end(),
@@ -367,13 +366,10 @@ bool BodyFitter::Recover(const FrameObservation& frame,
     // pelvis): the same side view with the limbs it fitted in the same
     // places, facing the other way — the confusion of a side view when the
     // track was lost lagging behind a turn.
-    const Eigen::Vector3d up =
-        (cam_from_world_.inverse().linear() * Eigen::Vector3d(0, -1, 0))
-            .normalized();
     FramePose mirrored = recovered.first;
     mirrored.pose = MirrorBodyPose(recovered.first.pose);
     const Eigen::AngleAxisd mirrored_root(
-        Eigen::AngleAxisd(M_PI, up).toRotationMatrix() *
+        Eigen::AngleAxisd(M_PI, WorldUp()).toRotationMatrix() *
         AxisAngleToRotation(recovered.first.pose.data()));
     mirrored.pose.head<3>() = mirrored_root.angle() * mirrored_root.axis();
     std::vector<FramePose> kept_starts = {mirrored};
@@ -383,8 +379,8 @@ bool BodyFitter::Recover(const FrameObservation& frame,
       BetasVector kept_betas = betas;
       std::pair<FramePose, FrameAssessment> fitted =
           Track(frame, kept_start, false, &kept_betas);
-      if (!turned(fitted.first) && fitted.second.score < kept->second.score) {
-        *kept = std::move(fitted);
+      if (!turned(fitted.first) && fitted.second.score < best.second.score) {
+        best = std::move(fitted);
       }
     }
   }
