@@ -1,7 +1,8 @@
 // MeshDistanceField's construction: the pseudo-normals (face, edge and
 // angle-weighted vertex normals) and the BVH (the binary median-split build
 // tree, collapsed into 4-wide nodes whose leaves are groups of up to 8
-// triangles in single precision). The queries are in mesh_distance_query.cc.
+// triangles in single precision), and its refit to moved vertices. The queries
+// are in mesh_distance_query.cc.
 #include "pina_ceres/geometry/mesh_distance.h"
 
 #include <glog/logging.h>
@@ -54,54 +55,31 @@ MeshDistanceField::MeshDistanceField(const TriangleMesh& mesh)
     }
   }
 
-  // Face normals, angle-weighted vertex normals, and edge normals (sum of the
-  // normals of the faces sharing the edge, found by sorting the edges by their
-  // vertex pair).
-  face_normals_.resize(num_faces);
-  vertex_normals_.assign(num_vertices, Eigen::Vector3d::Zero());
-  // (vertex pair key, 3 * face + edge).
-  std::vector<std::pair<uint64_t, int>> edges;
-  edges.reserve(3 * static_cast<size_t>(num_faces));
+  // Edge pairing: the edges sorted by their vertex pair.
+  std::vector<std::pair<uint64_t, int>> edges;  // (pair key, 3 * face + edge).
+  edges.reserve(3 * faces_.size());
   for (int f = 0; f < num_faces; ++f) {
-    face_normals_[f] = mesh.FaceNormal(f);
     for (int k = 0; k < 3; ++k) {
       const int v = faces_[f][k];
       const int next = faces_[f][(k + 1) % 3];
-      const int previous = faces_[f][(k + 2) % 3];
-      const Eigen::Vector3d u = vertices_[next] - vertices_[v];
-      const Eigen::Vector3d w = vertices_[previous] - vertices_[v];
-      const double angle = std::atan2(u.cross(w).norm(), u.dot(w));
-      vertex_normals_[v] += angle * face_normals_[f];
       const uint64_t lo = static_cast<uint32_t>(std::min(v, next));
       const uint64_t hi = static_cast<uint32_t>(std::max(v, next));
       edges.emplace_back((lo << 32) | hi, 3 * f + k);
     }
   }
-  for (Eigen::Vector3d& n : vertex_normals_) {
-    const double norm = n.norm();
-    if (norm > 0) n /= norm;
-  }
   std::sort(edges.begin(), edges.end());
-  edge_normals_.assign(3 * static_cast<size_t>(num_faces),
-                       Eigen::Vector3d::Zero());
-  for (size_t i = 0; i < edges.size();) {
-    size_t j = i;
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    while (j < edges.size() && edges[j].first == edges[i].first) {
-      sum += face_normals_[edges[j].second / 3];
-      ++j;
+  edges_by_pair_.resize(edges.size());
+  for (size_t i = 0; i < edges.size(); ++i) {
+    edges_by_pair_[i] = edges[i].second;
+    if (i == 0 || edges[i].first != edges[i - 1].first) {
+      edge_runs_.push_back(static_cast<int>(i));
     }
-    const double norm = sum.norm();
-    if (norm > 0) sum /= norm;
-    for (size_t k = i; k < j; ++k) edge_normals_[edges[k].second] = sum;
-    i = j;
   }
+  edge_runs_.push_back(static_cast<int>(edges.size()));
+  ComputePseudoNormals();
 
   // BVH over groups of triangles.
-  Eigen::Vector3d lo, hi;
-  mesh.BoundingBox(&lo, &hi);
-  center_ = 0.5 * (lo + hi);
-  half_extent_ = 0.5 * (hi - lo).maxCoeff();
+  SetFrame();
   std::vector<Eigen::Vector3d> centroids(num_faces);
   std::vector<int> order(num_faces);
   for (int f = 0; f < num_faces; ++f) {
@@ -135,14 +113,7 @@ MeshDistanceField::MeshDistanceField(const TriangleMesh& mesh)
     if (num_faces > 0) {
       nodes_[0].child[0] = MakeGroup(order, 0, num_faces);
       nodes_[0].count[0] = num_faces;
-      for (int axis = 0; axis < 3; ++axis) {
-        nodes_[0].lo[axis][0] =
-            std::nextafter(static_cast<float>(tree[0].lo[axis] - center_[axis]),
-                           -std::numeric_limits<float>::infinity());
-        nodes_[0].hi[axis][0] =
-            std::nextafter(static_cast<float>(tree[0].hi[axis] - center_[axis]),
-                           std::numeric_limits<float>::infinity());
-      }
+      SetSlotBox(tree[0].lo, tree[0].hi, 0, &nodes_[0]);
     }
   }
 }
@@ -216,11 +187,9 @@ int MeshDistanceField::Collapse(const std::vector<BuildNode>& tree,
   nodes_.emplace_back();
   for (int slot = 0; slot < kNodeWidth; ++slot) {
     int32_t child = 0, count = -1;
-    float box_lo[3], box_hi[3];
-    for (int axis = 0; axis < 3; ++axis) {
-      box_lo[axis] = std::numeric_limits<float>::infinity();
-      box_hi[axis] = -std::numeric_limits<float>::infinity();
-    }
+    Eigen::Vector3d box_lo =
+        Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+    Eigen::Vector3d box_hi = -box_lo;
     if (slot < num_children) {
       const BuildNode& b = tree[children[slot]];
       if (b.leaf()) {
@@ -230,25 +199,148 @@ int MeshDistanceField::Collapse(const std::vector<BuildNode>& tree,
         child = Collapse(tree, children[slot], order);
         count = 0;
       }
-      for (int axis = 0; axis < 3; ++axis) {
-        // Rounded outwards; the traversal's margin covers the query's rounding.
-        box_lo[axis] =
-            std::nextafter(static_cast<float>(b.lo[axis] - center_[axis]),
-                           -std::numeric_limits<float>::infinity());
-        box_hi[axis] =
-            std::nextafter(static_cast<float>(b.hi[axis] - center_[axis]),
-                           std::numeric_limits<float>::infinity());
-      }
+      box_lo = b.lo;
+      box_hi = b.hi;
     }
     Node& n = nodes_[node];
     n.child[slot] = child;
     n.count[slot] = count;
-    for (int axis = 0; axis < 3; ++axis) {
-      n.lo[axis][slot] = box_lo[axis];
-      n.hi[axis][slot] = box_hi[axis];
+    if (count < 0) {
+      for (int axis = 0; axis < 3; ++axis) {
+        n.lo[axis][slot] = std::numeric_limits<float>::infinity();
+        n.hi[axis][slot] = -std::numeric_limits<float>::infinity();
+      }
+    } else {
+      SetSlotBox(box_lo, box_hi, slot, &n);
     }
   }
   return node;
+}
+
+MeshDistanceField::MeshDistanceField(
+    const MeshDistanceField& topology,
+    const std::vector<Eigen::Vector3d>& vertices)
+    : vertices_(vertices),
+      faces_(topology.faces_),
+      edges_by_pair_(topology.edges_by_pair_),
+      edge_runs_(topology.edge_runs_),
+      nodes_(topology.nodes_),
+      group_sizes_(topology.group_sizes_),
+      leaf_faces_(topology.leaf_faces_) {
+  PINA_INPUT_CHECK(vertices.size() == topology.vertices_.size(),
+                   "a refitted mesh distance field expects ",
+                   topology.vertices_.size(),
+                   " vertices, got ",
+                   vertices.size());
+  ComputePseudoNormals();
+  SetFrame();
+  const int num_groups = static_cast<int>(group_sizes_.size());
+  groups_.resize(num_groups);
+  group_accurate_lanes_.resize(num_groups);
+  leaf_triangles_.resize(static_cast<size_t>(num_groups) * kGroupSize);
+  for (int group = 0; group < num_groups; ++group) FillGroup(group);
+  if (!groups_.empty()) {
+    Eigen::Vector3d lo, hi;
+    RefitBoxes(0, &lo, &hi);
+  }
+}
+
+void MeshDistanceField::SetFrame() {
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
+  if (!vertices_.empty()) lo = hi = vertices_[0];
+  for (const Eigen::Vector3d& v : vertices_) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  center_ = 0.5 * (lo + hi);
+  half_extent_ = 0.5 * (hi - lo).maxCoeff();
+}
+
+void MeshDistanceField::ComputePseudoNormals() {
+  const int num_faces = static_cast<int>(faces_.size());
+  face_normals_.resize(num_faces);
+  vertex_normals_.assign(vertices_.size(), Eigen::Vector3d::Zero());
+  for (int f = 0; f < num_faces; ++f) {
+    const Eigen::Vector3d& a = vertices_[faces_[f][0]];
+    const Eigen::Vector3d normal =
+        (vertices_[faces_[f][1]] - a).cross(vertices_[faces_[f][2]] - a);
+    const double norm = normal.norm();
+    face_normals_[f] =
+        norm > 0 ? Eigen::Vector3d(normal / norm) : Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) {
+      const int v = faces_[f][k];
+      const Eigen::Vector3d u =
+          vertices_[faces_[f][(k + 1) % 3]] - vertices_[v];
+      const Eigen::Vector3d w =
+          vertices_[faces_[f][(k + 2) % 3]] - vertices_[v];
+      const double angle = std::atan2(u.cross(w).norm(), u.dot(w));
+      vertex_normals_[v] += angle * face_normals_[f];
+    }
+  }
+  for (Eigen::Vector3d& n : vertex_normals_) {
+    const double norm = n.norm();
+    if (norm > 0) n /= norm;
+  }
+  // An edge's normal is the sum of the normals of the faces sharing it.
+  edge_normals_.assign(3 * static_cast<size_t>(num_faces),
+                       Eigen::Vector3d::Zero());
+  for (size_t run = 0; run + 1 < edge_runs_.size(); ++run) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (int i = edge_runs_[run]; i < edge_runs_[run + 1]; ++i) {
+      sum += face_normals_[edges_by_pair_[i] / 3];
+    }
+    const double norm = sum.norm();
+    if (norm > 0) sum /= norm;
+    for (int i = edge_runs_[run]; i < edge_runs_[run + 1]; ++i) {
+      edge_normals_[edges_by_pair_[i]] = sum;
+    }
+  }
+}
+
+void MeshDistanceField::RefitBoxes(int node,
+                                   Eigen::Vector3d* lo,
+                                   Eigen::Vector3d* hi) {
+  *lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  *hi = -*lo;
+  for (int slot = 0; slot < kNodeWidth; ++slot) {
+    const int32_t count = nodes_[node].count[slot];
+    if (count < 0) continue;
+    Eigen::Vector3d box_lo, box_hi;
+    if (count == 0) {
+      RefitBoxes(nodes_[node].child[slot], &box_lo, &box_hi);
+    } else {
+      box_lo =
+          Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+      box_hi = -box_lo;
+      const size_t first =
+          static_cast<size_t>(nodes_[node].child[slot]) * kGroupSize;
+      for (int lane = 0; lane < count; ++lane) {
+        const Eigen::Vector3i& face = faces_[leaf_faces_[first + lane]];
+        for (int k = 0; k < 3; ++k) {
+          box_lo = box_lo.cwiseMin(vertices_[face[k]]);
+          box_hi = box_hi.cwiseMax(vertices_[face[k]]);
+        }
+      }
+    }
+    SetSlotBox(box_lo, box_hi, slot, &nodes_[node]);
+    *lo = lo->cwiseMin(box_lo);
+    *hi = hi->cwiseMax(box_hi);
+  }
+}
+
+void MeshDistanceField::SetSlotBox(const Eigen::Vector3d& lo,
+                                   const Eigen::Vector3d& hi,
+                                   int slot,
+                                   Node* node) const {
+  for (int axis = 0; axis < 3; ++axis) {
+    // Rounded outwards; the traversal's margin covers the query's rounding.
+    node->lo[axis][slot] =
+        std::nextafter(static_cast<float>(lo[axis] - center_[axis]),
+                       -std::numeric_limits<float>::infinity());
+    node->hi[axis][slot] =
+        std::nextafter(static_cast<float>(hi[axis] - center_[axis]),
+                       std::numeric_limits<float>::infinity());
+  }
 }
 
 int MeshDistanceField::MakeGroup(const std::vector<int>& order,
@@ -256,21 +348,33 @@ int MeshDistanceField::MakeGroup(const std::vector<int>& order,
                                  int end) {
   CHECK_LE(end - begin, kGroupSize);
   const int group = static_cast<int>(groups_.size());
-  TriangleGroup& g = groups_.emplace_back();
+  groups_.emplace_back();
   group_sizes_.push_back(end - begin);
-  int accurate_lanes = 0;
-  leaf_triangles_.resize(leaf_triangles_.size() + kGroupSize,
-                         LeafTriangle{Eigen::Vector3d::Zero(),
-                                      Eigen::Vector3d::Zero(),
-                                      Eigen::Vector3d::Zero()});
+  group_accurate_lanes_.push_back(0);
+  leaf_triangles_.resize(leaf_triangles_.size() + kGroupSize);
   leaf_faces_.resize(leaf_faces_.size() + kGroupSize, -1);
+  for (int lane = 0; lane < end - begin; ++lane) {
+    leaf_faces_[static_cast<size_t>(group) * kGroupSize + lane] =
+        order[begin + lane];
+  }
+  FillGroup(group);
+  return group;
+}
+
+void MeshDistanceField::FillGroup(int group) {
+  TriangleGroup& g = groups_[group];
+  int accurate_lanes = 0;
   for (auto& field : g.value)
     std::fill(std::begin(field), std::end(field), 0.0f);
-  for (int lane = 0; lane < end - begin; ++lane) {
-    const int f = order[begin + lane];
-    const size_t leaf = static_cast<size_t>(group) * kGroupSize + lane;
-    leaf_faces_[leaf] = f;
-    LeafTriangle& t = leaf_triangles_[leaf];
+  const size_t first = static_cast<size_t>(group) * kGroupSize;
+  for (int lane = 0; lane < kGroupSize; ++lane) {
+    leaf_triangles_[first + lane] = LeafTriangle{Eigen::Vector3d::Zero(),
+                                                 Eigen::Vector3d::Zero(),
+                                                 Eigen::Vector3d::Zero()};
+  }
+  for (int lane = 0; lane < group_sizes_[group]; ++lane) {
+    const int f = leaf_faces_[first + lane];
+    LeafTriangle& t = leaf_triangles_[first + lane];
     t.a = vertices_[faces_[f][0]];
     t.b = vertices_[faces_[f][1]];
     t.c = vertices_[faces_[f][2]];
@@ -344,8 +448,7 @@ int MeshDistanceField::MakeGroup(const std::vector<int>& order,
     for (int field = 0; field < F::kNumFields; ++field)
       g.value[field][lane] = values[field];
   }
-  group_accurate_lanes_.push_back(accurate_lanes);
-  return group;
+  group_accurate_lanes_[group] = accurate_lanes;
 }
 
 }  // namespace pina

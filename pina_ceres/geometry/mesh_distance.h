@@ -43,6 +43,16 @@ namespace pina {
 class MeshDistanceField {
  public:
   explicit MeshDistanceField(const TriangleMesh& mesh);
+  // The field of `topology`'s mesh with its vertices moved to `vertices` (a
+  // posed body from the rest body's field): keeps the tree's grouping of the
+  // faces and the edge pairing, and only recomputes the normals, the leaf
+  // triangles and the boxes (bottom up); O(F), several times faster than a
+  // build. The queries are as exact as a built field's (the tree only
+  // prunes); a tree grouped for another shape prunes a little less. With
+  // `topology`'s own vertices the result equals `topology` bit for bit.
+  // Reports an input error unless `vertices` has the mesh's vertex count.
+  MeshDistanceField(const MeshDistanceField& topology,
+                    const std::vector<Eigen::Vector3d>& vertices);
 
   struct Closest {
     Eigen::Vector3d point = Eigen::Vector3d::Zero();
@@ -148,6 +158,23 @@ class MeshDistanceField {
                int index,
                const std::vector<int>& order);
   int MakeGroup(const std::vector<int>& order, int begin, int end);
+  // Fills groups_[group], its accurate lanes and its leaf triangles from the
+  // faces in leaf_faces_ and the current vertices_ and center_.
+  void FillGroup(int group);
+  // Face normals, angle-weighted vertex normals and edge normals of vertices_
+  // (edges paired by edge_runs_).
+  void ComputePseudoNormals();
+  // Recomputes the boxes of node `node` and its subtree from vertices_;
+  // returns the union of its children's boxes.
+  void RefitBoxes(int node, Eigen::Vector3d* lo, Eigen::Vector3d* hi);
+  // Sets center_ and half_extent_ from vertices_'s bounding box.
+  void SetFrame();
+  // Stores the double box [lo, hi] in `slot` of `node`, in single precision
+  // relative to center_, rounded outwards.
+  void SetSlotBox(const Eigen::Vector3d& lo,
+                  const Eigen::Vector3d& hi,
+                  int slot,
+                  Node* node) const;
   // ClosestPoint, starting with the triangles of group `*hint` when it is
   // >= 0; sets `*hint` to the group holding the result.
   Closest ClosestPointWithHint(const Eigen::Vector3d& query, int* hint) const;
@@ -173,6 +200,10 @@ class MeshDistanceField {
   std::vector<Eigen::Vector3d> face_normals_;
   std::vector<Eigen::Vector3d> edge_normals_;  // 3 per face: edges 01, 12, 20.
   std::vector<Eigen::Vector3d> vertex_normals_;  // Angle weighted.
+  // The edges (3 * face + edge) sorted by their vertex pair, and where each
+  // pair's run starts (plus a final end): the faces that share an edge.
+  std::vector<int> edges_by_pair_;
+  std::vector<int> edge_runs_;
   std::vector<Node> nodes_;
   std::vector<TriangleGroup> groups_;
   std::vector<int> group_sizes_;

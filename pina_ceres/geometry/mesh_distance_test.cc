@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "pina_ceres/geometry/triangle_mesh.h"
+#include "pina_ceres/util/error.h"
 
 namespace pina {
 namespace {
@@ -125,6 +126,52 @@ TEST(MeshDistanceField, BvhEqualsBruteForce) {
       }
     }
   }
+}
+
+// A refit keeps the tree's grouping: with the mesh's own vertices it is the
+// same field bit for bit, and after a deformation that regroups the faces (a
+// bend and a stretch) its queries still equal a fresh build's and brute force.
+TEST(MeshDistanceField, RefitEqualsABuild) {
+  const TriangleMesh rest = MakeIcosphere(Eigen::Vector3d::Zero(), 0.4, 4);
+  const MeshDistanceField rest_field(rest);
+  TriangleMesh bent = rest;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> jitter(0, 0.003);
+  for (Eigen::Vector3d& v : bent.vertices) {
+    const double angle = 2.0 * v.z();  // Up to 46 degrees about z.
+    v = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()) *
+        Eigen::Vector3d(2.5 * v.x(), v.y(), 1.5 * v.z());
+    v += Eigen::Vector3d(jitter(rng), jitter(rng), jitter(rng));
+  }
+  const MeshDistanceField same(rest_field, rest.vertices);
+  const MeshDistanceField built(bent);
+  const MeshDistanceField refit(rest_field, bent.vertices);
+  EXPECT_EQ(refit.num_nodes(), rest_field.num_nodes());
+  std::normal_distribution<double> normal(0, 0.5);
+  std::vector<Eigen::Vector3d> queries;
+  for (int i = 0; i < 1000; ++i) {
+    queries.emplace_back(normal(rng), normal(rng), normal(rng));
+  }
+  std::vector<double> batched;
+  refit.SignedDistances(queries, &batched);
+  for (size_t i = 0; i < queries.size(); ++i) {
+    const Eigen::Vector3d& q = queries[i];
+    Eigen::Vector3d gradient_rest, gradient_same;
+    EXPECT_EQ(same.SignedDistance(q, &gradient_same),
+              rest_field.SignedDistance(q, &gradient_rest));
+    EXPECT_EQ(gradient_same, gradient_rest);
+    const MeshDistanceField::Closest closest = refit.ClosestPoint(q);
+    EXPECT_EQ(closest.distance, built.ClosestPoint(q).distance);
+    EXPECT_NEAR(
+        closest.distance, refit.ClosestPointBruteForce(q).distance, 1e-12);
+    Eigen::Vector3d gradient_built, gradient_refit;
+    const double sdf = refit.SignedDistance(q, &gradient_refit);
+    EXPECT_NEAR(sdf, built.SignedDistance(q, &gradient_built), 1e-12);
+    EXPECT_NEAR((gradient_refit - gradient_built).norm(), 0, 1e-9);
+    EXPECT_EQ(batched[i], sdf);
+  }
+  EXPECT_THROW(MeshDistanceField(rest_field, {Eigen::Vector3d::Zero()}),
+               InputError);
 }
 
 // Meshes that stress the float pre-test: needles (largest angle near 180

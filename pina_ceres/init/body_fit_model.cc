@@ -32,6 +32,12 @@ BodyFitModel::BodyFitModel(const BodyModel& model) : model_(model) {
       if (weight != 0.0) weights_[v].emplace_back(joint, weight);
     }
   }
+  static_assert(kNumJoints <= 32, "a chain is a 32-bit mask");
+  for (int joint = 0; joint < kNumJoints; ++joint) {
+    for (int a = joint; a >= 0; a = a > 0 ? model.parents[a] : -1) {
+      chains_[joint] |= uint32_t{1} << a;
+    }
+  }
   template_joints_ = model.j_regressor * model.v_template;
   for (int b = 0; b < kFitBetas; ++b) {
     joint_shape_directions_[b].setZero();
@@ -185,6 +191,7 @@ BodyPoint BodyPoint::OnTriangle(const BodyFitModel& model,
         slot[joint] = static_cast<int>(point.terms_.size());
         Term term;
         term.joint = joint;
+        term.chain = model.Chain(joint);
         term.weight = 0;
         term.rest_point.setZero();
         term.shape.setZero();
@@ -231,12 +238,22 @@ void BodyPoint::Evaluate(const BodyState& state,
     const Eigen::Matrix3d& rotation = state.rotation[term.joint];
     *position += rotation * m + term.weight * state.translation[term.joint];
     if (jacobian == nullptr) continue;
+    // The bone's derivative is zero but for the pose of its chain, the
+    // translation and the betas (columns past the pose, contiguous).
     const auto& dg = state.transform_jacobian[term.joint];
-    for (int r = 0; r < 3; ++r) {
-      jacobian->row(r) += m[0] * dg.row(3 * r) + m[1] * dg.row(3 * r + 1) +
-                          m[2] * dg.row(3 * r + 2) +
-                          term.weight * dg.row(9 + r);
+    const auto accumulate = [&](int begin, auto count) {
+      for (int r = 0; r < 3; ++r) {
+        jacobian->row(r).segment(begin, count) +=
+            m[0] * dg.row(3 * r).segment(begin, count) +
+            m[1] * dg.row(3 * r + 1).segment(begin, count) +
+            m[2] * dg.row(3 * r + 2).segment(begin, count) +
+            term.weight * dg.row(9 + r).segment(begin, count);
+      }
+    };
+    for (uint32_t chain = term.chain; chain != 0; chain &= chain - 1) {
+      accumulate(3 * __builtin_ctz(chain), Eigen::fix<3>);
     }
+    accumulate(kFitTranslationOffset, Eigen::fix<kFitTranslation + kFitBetas>);
     shape_jacobian += rotation * term.shape;
   }
   if (jacobian != nullptr) {

@@ -21,6 +21,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
 #include <utility>
 #include <vector>
 
@@ -69,6 +70,9 @@ class BodyFitModel {
   const std::array<RestJoints, kFitBetas>& joint_shape_directions() const {
     return joint_shape_directions_;
   }
+  // Bit a set when joint a is `joint` or one of its ancestors: the joints
+  // whose pose moves `joint`'s bone.
+  uint32_t Chain(int joint) const { return chains_[joint]; }
 
  private:
   const BodyModel& model_;
@@ -78,6 +82,7 @@ class BodyFitModel {
   std::vector<std::vector<std::pair<int, double>>> weights_;
   RestJoints template_joints_;
   std::array<RestJoints, kFitBetas> joint_shape_directions_;
+  std::array<uint32_t, kNumJoints> chains_{};
 };
 
 // Bone transforms (x_posed = R_j x_rest + t_j) and posed joint positions at one
@@ -137,6 +142,7 @@ class BodyPoint {
  private:
   struct Term {
     int joint = 0;
+    uint32_t chain = 0;                         // BodyFitModel::Chain(joint).
     double weight = 0;                          // a_j
     Eigen::Vector3d rest_point;                 // m_j at betas = 0.
     Eigen::Matrix<double, 3, kFitBetas> shape;  // D_j

@@ -84,6 +84,15 @@ class PointGrid {
   std::unordered_map<int64_t, std::vector<int>> cells_;
 };
 
+// The body's template vertices (rest pose, mean shape) with its faces.
+TriangleMesh TemplateMesh(const BodyModel& body) {
+  std::vector<Eigen::Vector3d> vertices(body.num_vertices());
+  for (int v = 0; v < body.num_vertices(); ++v) {
+    vertices[v] = body.v_template.row(v).transpose();
+  }
+  return BodyMesh(body, std::move(vertices));
+}
+
 }  // namespace
 
 // A Ceres problem under construction: the cache, the losses and the blocks
@@ -116,7 +125,8 @@ BodyFitter::BodyFitter(const BodyModel& body,
       camera_(camera),
       cam_from_world_(cam_from_world),
       options_(options),
-      keypoint_sources_(Body25Mapping(body)) {
+      keypoint_sources_(Body25Mapping(body)),
+      rest_distance_(TemplateMesh(body)) {
   for (int k = 0; k < kNumBody25Keypoints; ++k) {
     const Body25Source& source = keypoint_sources_[k];
     if (source.vertex >= 0) {
@@ -207,6 +217,11 @@ Eigen::Vector3d BodyFitter::WorldUp() const {
       .normalized();
 }
 
+MeshDistanceField BodyFitter::PosedDistanceField(
+    const TriangleMesh& mesh) const {
+  return MeshDistanceField(rest_distance_, mesh.vertices);
+}
+
 int BodyFitter::Threads(int requested) const {
   if (requested > 0) return requested;
   return options_.num_threads > 0 ? options_.num_threads : NumThreads();
@@ -232,7 +247,7 @@ void BodyFitter::AddDataTerms(
   ceres::Problem& problem = *parts->problem;
 
   // Point-to-surface: observed points to their closest body points.
-  const MeshDistanceField field(mesh);
+  const MeshDistanceField field = PosedDistanceField(mesh);
   const int num_points =
       std::min(max_points, static_cast<int>(frame.points.size()));
   ceres::LossFunction* surface_loss = parts->ScaledCauchy(

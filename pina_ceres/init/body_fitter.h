@@ -56,6 +56,7 @@
 #include "pina_ceres/body/body_model.h"
 #include "pina_ceres/body/motion.h"
 #include "pina_ceres/geometry/camera.h"
+#include "pina_ceres/geometry/mesh_distance.h"
 #include "pina_ceres/init/body_fit_model.h"
 #include "pina_ceres/init/body_fit_residuals.h"
 #include "pina_ceres/init/body_visibility.h"
@@ -455,6 +456,9 @@ class BodyFitter {
   int Threads(int requested) const;
   // The world's up direction: the camera's -y.
   Eigen::Vector3d WorldUp() const;
+  // The distance field of a posed body `mesh` (the body's faces), refitted
+  // from the rest body's tree: a fit builds one per iteration.
+  MeshDistanceField PosedDistanceField(const TriangleMesh& mesh) const;
 
   const BodyModel& body_;
   BodyFitModel fit_model_;
@@ -467,6 +471,8 @@ class BodyFitter {
   // number of vertices in its subtree.
   std::vector<int> dominant_joint_;
   std::array<int, kNumJoints> subtree_vertices_{};
+  // The template body's distance field, whose tree PosedDistanceField reuses.
+  MeshDistanceField rest_distance_;
 };
 
 }  // namespace pina

@@ -37,7 +37,8 @@ double BodyFitter::FitRms(const FrameObservation& frame,
                           double* capped_rms,
                           double* outside_fraction) const {
   if (!frame.usable()) return std::numeric_limits<double>::infinity();
-  const MeshDistanceField field(PosedBodyMesh(body_, fit_model_, pose, betas));
+  const MeshDistanceField field =
+      PosedDistanceField(PosedBodyMesh(body_, fit_model_, pose, betas));
   std::vector<double> squared;
   squared.reserve(frame.points.size());
   // Outside the body, clothing explains up to clothing_margin.
