@@ -126,6 +126,16 @@ DEFINE_int32(frames_per_round,
 DEFINE_bool(optimize_poses,
             true,
             "Refine the poses (PINA); off: the initial poses are kept.");
+DEFINE_bool(optimize_skinning,
+            true,
+            "Learn the skinning network in stage 2 (PINA); off: it keeps its "
+            "stage-1 weights (the body model's skinning) and only the shape "
+            "network learns the frames.");
+DEFINE_bool(pose_conditioning,
+            true,
+            "Stage 1 without --avatar: condition the shape network on the "
+            "body pose (PINA; as pina_pretrain's flag); off: a network "
+            "without pose input. An --avatar keeps its own.");
 DEFINE_int32(init_max_points,
              1000,
              "Observed points per frame for the body fit when no initial "
@@ -222,6 +232,7 @@ JointFitOptions FitOptionsFromFlags() {
   options.skinning_prior.weight = FLAGS_skinning_prior_weight;
   options.skinning_prior.smoothness_weight = FLAGS_skinning_smoothness_weight;
   options.optimize_poses = FLAGS_optimize_poses;
+  options.optimize_skinning = FLAGS_optimize_skinning;
   options.time_limit_seconds = FLAGS_time_limit;
   options.max_rounds = FLAGS_max_rounds;
   options.seed = FLAGS_seed;
@@ -609,6 +620,7 @@ int Run() {
       Avatar layout = DefaultAvatarLayout();
       layout.body_model = body_model_path;
       layout.betas = initial_poses.betas;
+      layout.shape_options.pose_conditioning = FLAGS_pose_conditioning;
       PretrainOptions pretrain_options;
       pretrain_options.time_limit_seconds = FLAGS_pretrain_time;
       pretrain_options.seed = FLAGS_seed;

@@ -28,23 +28,29 @@ inline const BodyModel& Body() {
   return *body;
 }
 
-// A small avatar pretrained on the default body (a few seconds).
+// A small avatar pretrained on the default body (a few seconds), its shape
+// network conditioned on the pose or not.
+inline Avatar PretrainSmallAvatar(bool pose_conditioning) {
+  Avatar initial;
+  initial.shape_options.hidden_widths = {32, 32, 32};
+  initial.shape_options.skip_layers = {};
+  initial.shape_options.num_frequencies = 4;
+  initial.shape_options.pose_conditioning = pose_conditioning;
+  initial.skinning_options.hidden_widths = {32, 32};
+  PretrainOptions options;
+  options.num_near_surface_points = 1500;
+  options.num_uniform_points = 500;
+  options.num_skinning_points = 1000;
+  options.num_evaluation_points = 500;
+  options.max_iterations = 400;
+  options.time_limit_seconds = 8.0;
+  return PretrainAvatar(Body(), initial, options).avatar;
+}
+
+// The pose-conditioned one, pretrained once per test binary.
 inline const Avatar& PretrainedAvatar() {
-  static const Avatar* avatar = [] {
-    Avatar initial;
-    initial.shape_options.hidden_widths = {32, 32, 32};
-    initial.shape_options.skip_layers = {};
-    initial.shape_options.num_frequencies = 4;
-    initial.skinning_options.hidden_widths = {32, 32};
-    PretrainOptions options;
-    options.num_near_surface_points = 1500;
-    options.num_uniform_points = 500;
-    options.num_skinning_points = 1000;
-    options.num_evaluation_points = 500;
-    options.max_iterations = 400;
-    options.time_limit_seconds = 8.0;
-    return new Avatar(PretrainAvatar(Body(), initial, options).avatar);
-  }();
+  static const Avatar* avatar =
+      new Avatar(PretrainSmallAvatar(/*pose_conditioning=*/true));
   return *avatar;
 }
 

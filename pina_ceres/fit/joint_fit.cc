@@ -716,8 +716,9 @@ void PoseStep(const std::vector<int>& batch,
   VLOG(1) << "poses: " << summary.BriefReport();
 }
 
-// Step 2 of a round: L-BFGS over the shape and skinning weights on the
-// round's terms (`terms[k]` is frame batch[k]'s), the poses held constant.
+// Step 2 of a round: L-BFGS over the shape and skinning weights (the shape
+// alone without optimize_skinning) on the round's terms (`terms[k]` is frame
+// batch[k]'s), the poses held constant.
 void NetworkStep(const AvatarContext& context,
                  const std::vector<int>& batch,
                  const std::vector<FrameTerms>& terms,
@@ -773,7 +774,10 @@ void NetworkStep(const AvatarContext& context,
               translation.data() + 3,
               parameters.begin() + objective.block_offset(3 + 2 * f));
   }
-  const int num_free = num_shape + num_skinning;
+  // The free parameters are a prefix of the layout (shape, skinning, poses):
+  // a held skinning network joins the constant poses.
+  const int num_free =
+      num_shape + (options.optimize_skinning ? num_skinning : 0);
   std::vector<double> free(parameters.begin(), parameters.begin() + num_free);
   const ceres::GradientProblem problem(
       new PrefixObjective(&objective, parameters, num_free));
@@ -795,7 +799,9 @@ void NetworkStep(const AvatarContext& context,
           << summary.num_gradient_evaluations << " gradient evaluations";
   if (summary.IsSolutionUsable()) {
     std::copy(free.begin(), free.begin() + num_shape, shape_weights.begin());
-    std::copy(free.begin() + num_shape, free.end(), skinning_weights.begin());
+    if (options.optimize_skinning) {
+      std::copy(free.begin() + num_shape, free.end(), skinning_weights.begin());
+    }
   }
 }
 
@@ -832,7 +838,8 @@ JointFitResult RunRounds(const AvatarContext& context,
   // resumed fit solves the same one).
   const SkinningPriorOptions& prior_options = options.skinning_prior;
   std::unique_ptr<SkinningWeightGrid> diffused_skinning;
-  if (options.optimize_networks && prior_options.enabled()) {
+  if (options.optimize_networks && options.optimize_skinning &&
+      prior_options.enabled()) {
     DiffusedSkinningStats stats;
     diffused_skinning =
         std::make_unique<SkinningWeightGrid>(DiffuseBodySkinningWeights(

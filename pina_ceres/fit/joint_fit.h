@@ -36,7 +36,8 @@
 //      terms enter as residual blocks through ResidualTermCache, their pose
 //      rows batched; the temporal terms reach the neighbours outside the
 //      batch, held constant), then
-//   2. networks: shape and skinning weights with the poses held constant, by
+//   2. networks: shape and skinning weights (the shape alone without
+//      optimize_skinning) with the poses held constant, by
 //      ceres::GradientProblemSolver (L-BFGS) on TermObjective over the batch's
 //      terms.
 // Why not one L-BFGS over everything: 10^4-10^5 network weights and 75 pose
@@ -166,6 +167,11 @@ struct JointFitOptions {
       /*use_approximate_eigenvalue_bfgs_scaling=*/true};
   bool optimize_poses = true;
   bool optimize_networks = true;
+  // Off: the network step leaves the skinning network as it came (stage 1
+  // trained it to the body model's weights) and learns the shape network
+  // alone; the skinning prior is then not used. The paper's ablation of
+  // learned skinning against the body's weights.
+  bool optimize_skinning = true;
   // The normal term also in the pose step (its rows are per-sample VJPs,
   // slower than the batched SDF rows).
   bool pose_step_normals = false;

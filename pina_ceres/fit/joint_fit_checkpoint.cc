@@ -88,6 +88,7 @@ std::vector<std::pair<std::string, std::string>> CheckpointedOptions(
               solver.use_approximate_eigenvalue_bfgs_scaling)},
       {"optimize_poses", std::to_string(options.optimize_poses)},
       {"optimize_networks", std::to_string(options.optimize_networks)},
+      {"optimize_skinning", std::to_string(options.optimize_skinning)},
       {"pose_step_normals", std::to_string(options.pose_step_normals)},
       {"frames_per_round", std::to_string(options.frames_per_round)},
       {"skinning_prior",

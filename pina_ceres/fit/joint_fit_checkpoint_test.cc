@@ -197,6 +197,11 @@ TEST(JointFitCheckpoint, ACheckpointOfOtherInputsOrOptionsIsRefused) {
             "ckpt: made with surface_points = 60, but this fit has "
             "surface_points = 61");
   other_options = options;
+  other_options.optimize_skinning = false;
+  EXPECT_EQ(message(frames, initial, other_options),
+            "ckpt: made with optimize_skinning = 1, but this fit has "
+            "optimize_skinning = 0");
+  other_options = options;
   other_options.seed = 2;
   EXPECT_NE(message(frames, initial, other_options).find("seed = 1"),
             std::string::npos);

@@ -3,7 +3,8 @@
 // untouched, the network step makes a body-pretrained avatar grow into a
 // thicker subject with the poses untouched, a fit continued from the state
 // after a round is the fit that ran through (bit for bit), a stop request
-// ends the fit after the running step, a long sequence is worked on in
+// ends the fit after the running step, the paper's ablations (skinning held
+// at stage 1, no pose conditioning) run, a long sequence is worked on in
 // batches whose cost does not grow with its length, and bad input is
 // reported.
 #include "pina_ceres/fit/joint_fit.h"
@@ -25,6 +26,7 @@ using fit_testing::ExpectSameFit;
 using fit_testing::kNumFrames;
 using fit_testing::Observations;
 using fit_testing::PretrainedAvatar;
+using fit_testing::PretrainSmallAvatar;
 using fit_testing::TinyRoundOptions;
 using fit_testing::TruePoses;
 
@@ -160,6 +162,42 @@ TEST(JointFit, ContinuingFromTheStateAfterARoundRunsTheSameRounds) {
       Body(), subject.frames, subject.initial, options, states[0]);
   ExpectSameFit(continued, through);
   EXPECT_GT(continued.seconds, states[0].seconds);
+}
+
+// The paper's ablation of learned skinning: held, the skinning network keeps
+// its stage-1 weights bit for bit while the shape network learns.
+TEST(JointFit, WithoutSkinningOptimisationOnlyTheShapeNetworkLearns) {
+  const ThickerSubject subject;
+  JointFitOptions options = TinyRoundOptions();
+  options.max_rounds = 1;
+  for (bool optimize_skinning : {true, false}) {
+    SCOPED_TRACE(optimize_skinning);
+    options.optimize_skinning = optimize_skinning;
+    const JointFitResult result = FitAvatarToFrames(
+        Body(), PretrainedAvatar(), subject.frames, subject.initial, options);
+    EXPECT_EQ(result.rounds, 1);
+    EXPECT_NE(result.avatar.shape_parameters,
+              PretrainedAvatar().shape_parameters);
+    EXPECT_EQ(result.avatar.skinning_parameters ==
+                  PretrainedAvatar().skinning_parameters,
+              !optimize_skinning);
+  }
+}
+
+// The paper's ablation of pose conditioning: an avatar whose shape network
+// has no pose input goes through stage 2 and learns the thicker subject.
+TEST(JointFit, AnAvatarWithoutPoseConditioningLearnsTheFrames) {
+  const ThickerSubject subject;
+  const Avatar initial = PretrainSmallAvatar(/*pose_conditioning=*/false);
+  ASSERT_LT(initial.shape_parameters.size(),
+            PretrainedAvatar().shape_parameters.size());
+  const JointFitResult result = FitAvatarToFrames(
+      Body(), initial, subject.frames, subject.initial, TinyRoundOptions());
+  EXPECT_EQ(result.rounds, 2);
+  EXPECT_FALSE(result.avatar.shape_options.pose_conditioning);
+  EXPECT_EQ(result.avatar.shape_parameters.size(),
+            initial.shape_parameters.size());
+  EXPECT_LT(MeanError(result.final_errors), MeanError(result.initial_errors));
 }
 
 // Stops in round 0, so that the state to compare with is the start.
