@@ -340,9 +340,16 @@ void CheckJointFitCheckpoint(const JointFitCheckpoint& checkpoint,
   PINA_INPUT_CHECK(SamePoses(checkpoint.initial_poses, initial_poses),
                    dir,
                    ": made from other initial poses");
+  // Options added after checkpoints were first written, and the value that a
+  // checkpoint written without them was made with.
+  const std::pair<std::string, std::string> added_options[] = {
+      {"optimize_skinning", "1"}};
   const auto now = CheckpointedOptions(options);
   for (const auto& [name, value] : now) {
     std::string then = "(none)";
+    for (const auto& [added, before] : added_options) {
+      if (added == name) then = before;
+    }
     for (const auto& [saved_name, saved_value] : checkpoint.options) {
       if (saved_name == name) then = saved_value;
     }

@@ -66,7 +66,8 @@ JointFitCheckpoint MakeJointFitCheckpoint(
 // InputError "DIR: made ..." (one line: what differs) unless `checkpoint`
 // (read from `dir`) is a fit of these frames from these initial poses with
 // these options; max_rounds and time_limit_seconds may differ (a continued
-// fit may run longer).
+// fit may run longer). An option added later (optimize_skinning) that a
+// checkpoint does not list counts as the value it was made with.
 void CheckJointFitCheckpoint(const JointFitCheckpoint& checkpoint,
                              const std::string& dir,
                              const std::vector<FitObservation>& frames,

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <limits>
 #include <random>
@@ -199,6 +200,23 @@ TEST(JointFitCheckpoint, ACheckpointOfOtherInputsOrOptionsIsRefused) {
   other_options = options;
   other_options.optimize_skinning = false;
   EXPECT_EQ(message(frames, initial, other_options),
+            "ckpt: made with optimize_skinning = 1, but this fit has "
+            "optimize_skinning = 0");
+  // A checkpoint from before optimize_skinning existed was made with the
+  // skinning learned.
+  JointFitCheckpoint older = checkpoint;
+  older.options.erase(
+      std::remove_if(
+          older.options.begin(),
+          older.options.end(),
+          [](const auto& entry) { return entry.first == "optimize_skinning"; }),
+      older.options.end());
+  ASSERT_EQ(older.options.size() + 1, checkpoint.options.size());
+  CheckJointFitCheckpoint(older, "ckpt", frames, initial, options);
+  EXPECT_EQ(InputErrorMessage([&] {
+              CheckJointFitCheckpoint(
+                  older, "ckpt", frames, initial, other_options);
+            }),
             "ckpt: made with optimize_skinning = 1, but this fit has "
             "optimize_skinning = 0");
   other_options = options;
