@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cstring>
 
+#include "pina_ceres/util/parallel.h"
+
 namespace pina {
 namespace {
 
@@ -218,6 +220,13 @@ BodyPoint BodyPoint::JointMix(
   return point;
 }
 
+uint32_t BodyPoint::Chain(const BodyFitModel& model) const {
+  uint32_t chain = 0;
+  for (const Term& term : terms_) chain |= term.chain;
+  for (const auto& [joint, weight] : joint_terms_) chain |= model.Chain(joint);
+  return chain;
+}
+
 void BodyPoint::Evaluate(const BodyState& state,
                          Eigen::Vector3d* position,
                          FitJacobian* jacobian) const {
@@ -276,7 +285,10 @@ int BodyStateCache::AddFrame(const double* pose,
 
 void BodyStateCache::PrepareForEvaluation(bool evaluate_jacobians,
                                           bool new_evaluation_point) {
-  for (Entry& entry : entries_) {
+  // One frame's forward kinematics with Jets is a few hundred microseconds;
+  // a joint fit has one entry per frame.
+  ParallelFor(0, static_cast<int64_t>(entries_.size()), [&](int64_t e) {
+    Entry& entry = entries_[e];
     // Ceres writes the evaluation point into the blocks before calling us, so
     // comparing them also covers new_evaluation_point.
     const bool stale =
@@ -289,7 +301,7 @@ void BodyStateCache::PrepareForEvaluation(bool evaluate_jacobians,
                        evaluate_jacobians,
                        &entry.state);
     }
-  }
+  });
 }
 
 }  // namespace pina

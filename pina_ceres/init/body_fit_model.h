@@ -138,6 +138,9 @@ class BodyPoint {
   void Evaluate(const BodyState& state,
                 Eigen::Vector3d* position,
                 FitJacobian* jacobian) const;
+  // Bit j set when the pose of joint j can move the point (the union of its
+  // bones' chains): its Jacobian is zero in the other joints' columns.
+  uint32_t Chain(const BodyFitModel& model) const;
 
  private:
   struct Term {

@@ -18,6 +18,7 @@
 #include "pina_ceres/geometry/mesh_distance.h"
 #include "pina_ceres/geometry/triangle.h"
 #include "pina_ceres/init/body_visibility.h"
+#include "pina_ceres/init/split_pose_cost.h"
 #include "pina_ceres/util/parallel.h"
 
 namespace pina {
@@ -110,6 +111,24 @@ struct BodyFitter::ProblemParts {
     return losses.back().get();
   }
 
+  // Adds a residual over `blocks`; pose_joints[k] != 0 marks blocks[k] as a
+  // pose and gives the joints that move the residual. With split_poses, the
+  // pose blocks are presented per joint (SplitPoseCost).
+  void Add(ceres::CostFunction* cost,
+           ceres::LossFunction* loss,
+           const std::vector<double*>& blocks,
+           const std::vector<uint32_t>& pose_joints) {
+    if (!split_poses) {
+      problem->AddResidualBlock(cost, loss, blocks);
+      return;
+    }
+    auto* split = new SplitPoseCost(cost, blocks, pose_joints);
+    problem->AddResidualBlock(split, loss, split->parameter_blocks());
+  }
+
+  // A many-frame fit: the sparse normal equations of a body point then cover
+  // its chain only, instead of all 72 pose columns.
+  bool split_poses = false;
   BodyStateCache cache;  // Must outlive the problem (declared first).
   std::vector<std::unique_ptr<ceres::LossFunction>> losses;
   std::vector<std::unique_ptr<FramePose>> fixed_neighbors;
@@ -143,6 +162,8 @@ BodyFitter::BodyFitter(const BodyModel& body,
     for (int j = dominant_joint_[v]; j >= 0; j = j > 0 ? body.parents[j] : -1) {
       ++subtree_vertices_[j];
     }
+    vertex_chains_.push_back(
+        BodyPoint::Vertex(fit_model_, v).Chain(fit_model_));
   }
 }
 
@@ -244,7 +265,6 @@ void BodyFitter::AddDataTerms(
   TriangleMesh mesh = BodyMesh(body_, PosedVertices(fit_model_, state));
   const std::vector<double*> blocks = {
       pose->pose.data(), pose->translation.data(), betas->data()};
-  ceres::Problem& problem = *parts->problem;
 
   // Point-to-surface: observed points to their closest body points.
   const MeshDistanceField field = PosedDistanceField(mesh);
@@ -287,20 +307,21 @@ void BodyFitter::AddDataTerms(
                                mesh.vertices[corners[0]],
                                mesh.vertices[corners[1]],
                                mesh.vertices[corners[2]]);
-    problem.AddResidualBlock(
-        new PointDistanceCost(
-            fit_model_,
-            &parts->cache,
-            index,
-            BodyPoint::OnTriangle(fit_model_, corners, barycentric),
-            point,
-            normal,
-            options_.tangent_weight,
-            1.0,
-            on_limb ? 1.0 : outside_weight),
-        on_limb ? (outside > 0 ? limb_loss : surface_loss)
-                : (outside > 0 ? surface_outside_loss : surface_loss),
-        blocks);
+    BodyPoint on_body = BodyPoint::OnTriangle(fit_model_, corners, barycentric);
+    const uint32_t chain = on_body.Chain(fit_model_);
+    parts->Add(new PointDistanceCost(fit_model_,
+                                     &parts->cache,
+                                     index,
+                                     std::move(on_body),
+                                     point,
+                                     normal,
+                                     options_.tangent_weight,
+                                     1.0,
+                                     on_limb ? 1.0 : outside_weight),
+               on_limb ? (outside > 0 ? limb_loss : surface_loss)
+                       : (outside > 0 ? surface_outside_loss : surface_loss),
+               blocks,
+               {chain, 0, 0});
   }
 
   // Visible vertices (all of them for a whole-surface observation) and,
@@ -345,17 +366,17 @@ void BodyFitter::AddDataTerms(
           world_from_cam * (in_camera * (depth / in_camera.z()));
       const Eigen::Vector3d ray =
           (mesh.vertices[v] - world_from_cam.translation()).normalized();
-      problem.AddResidualBlock(
-          new PointDistanceCost(fit_model_,
-                                &parts->cache,
-                                index,
-                                BodyPoint::Vertex(fit_model_, v),
-                                target,
-                                ray,
-                                0.0,
-                                1.0),
-          loss,
-          blocks);
+      parts->Add(new PointDistanceCost(fit_model_,
+                                       &parts->cache,
+                                       index,
+                                       BodyPoint::Vertex(fit_model_, v),
+                                       target,
+                                       ray,
+                                       0.0,
+                                       1.0),
+                 loss,
+                 blocks,
+                 {vertex_chains_[v], 0, 0});
     }
   }
   if (!visible.empty()) {
@@ -398,18 +419,18 @@ void BodyFitter::AddDataTerms(
       for (const Pair& pair : pairs) {
         const int v = pair.vertex;
         const int nearest = pair.point;
-        problem.AddResidualBlock(
-            new PointDistanceCost(fit_model_,
-                                  &parts->cache,
-                                  index,
-                                  BodyPoint::Vertex(fit_model_, v),
-                                  frame.points[nearest],
-                                  mesh.vertex_normals[v],
-                                  options_.tangent_weight,
-                                  1.0,
-                                  pair.outside ? outside_weight : 1.0),
-            pair.outside ? outside_loss : loss,
-            blocks);
+        parts->Add(new PointDistanceCost(fit_model_,
+                                         &parts->cache,
+                                         index,
+                                         BodyPoint::Vertex(fit_model_, v),
+                                         frame.points[nearest],
+                                         mesh.vertex_normals[v],
+                                         options_.tangent_weight,
+                                         1.0,
+                                         pair.outside ? outside_weight : 1.0),
+                   pair.outside ? outside_loss : loss,
+                   blocks,
+                   {vertex_chains_[v], 0, 0});
       }
     }
     if (!frame.whole_surface && frame.mask_distance != nullptr &&
@@ -417,17 +438,17 @@ void BodyFitter::AddDataTerms(
       ceres::LossFunction* loss = parts->ScaledCauchy(
           options_.robust_scale, options_.silhouette_weight / samples.size());
       for (int v : samples) {
-        problem.AddResidualBlock(
-            new SilhouetteCost(fit_model_,
-                               &parts->cache,
-                               index,
-                               BodyPoint::Vertex(fit_model_, v),
-                               frame.mask_distance.get(),
-                               camera_,
-                               cam_from_world_,
-                               metres_per_pixel),
-            loss,
-            blocks);
+        parts->Add(new SilhouetteCost(fit_model_,
+                                      &parts->cache,
+                                      index,
+                                      BodyPoint::Vertex(fit_model_, v),
+                                      frame.mask_distance.get(),
+                                      camera_,
+                                      cam_from_world_,
+                                      metres_per_pixel),
+                   loss,
+                   blocks,
+                   {vertex_chains_[v], 0, 0});
       }
     }
     if (!frame.whole_surface && frame.has_keypoints &&
@@ -441,17 +462,17 @@ void BodyFitter::AddDataTerms(
             confidence < options_.min_keypoint_confidence) {
           continue;
         }
-        problem.AddResidualBlock(
-            new KeypointCost(fit_model_,
-                             &parts->cache,
-                             index,
-                             *keypoint_points_[k],
-                             frame.keypoints.pixel[k],
-                             camera_,
-                             cam_from_world_,
-                             std::sqrt(confidence) * metres_per_pixel),
-            loss,
-            blocks);
+        parts->Add(new KeypointCost(fit_model_,
+                                    &parts->cache,
+                                    index,
+                                    *keypoint_points_[k],
+                                    frame.keypoints.pixel[k],
+                                    camera_,
+                                    cam_from_world_,
+                                    std::sqrt(confidence) * metres_per_pixel),
+                   loss,
+                   blocks,
+                   {keypoint_points_[k]->Chain(fit_model_), 0, 0});
       }
     }
   }
@@ -460,8 +481,10 @@ void BodyFitter::AddDataTerms(
 void BodyFitter::AddPrior(const std::array<double, kNumJoints>& hold_weights,
                           FramePose* pose,
                           ProblemParts* parts) const {
-  parts->problem->AddResidualBlock(
-      new PosePriorCost(options_.pose_prior), nullptr, pose->pose.data());
+  parts->Add(new PosePriorCost(options_.pose_prior),
+             nullptr,
+             {pose->pose.data()},
+             {kAllJoints});
   if (options_.unseen_legs_upright_weight <= 0 ||
       options_.occluded_hold_weight <= 0) {
     return;
@@ -470,12 +493,12 @@ void BodyFitter::AddPrior(const std::array<double, kNumJoints>& hold_weights,
       std::min(hold_weights[kLeftHip], hold_weights[kRightHip]) /
       options_.occluded_hold_weight;
   if (unseen <= 0) return;
-  parts->problem->AddResidualBlock(
-      new UprightCost(options_.unseen_legs_upright_weight * unseen,
-                      Eigen::Vector3d::UnitY(),
-                      WorldUp()),
-      nullptr,
-      pose->pose.data());
+  parts->Add(new UprightCost(options_.unseen_legs_upright_weight * unseen,
+                             Eigen::Vector3d::UnitY(),
+                             WorldUp()),
+             nullptr,
+             {pose->pose.data()},
+             {1u});  // The root's orientation only.
 }
 
 double BodyFitter::FitFrame(const FrameObservation& frame,
@@ -559,6 +582,7 @@ void BodyFitter::FitJointly(const std::vector<FrameObservation>& frames,
                                      options_.temporal_translation_weight};
   for (int outer = 0; outer < options_.joint_outer_iterations; ++outer) {
     ProblemParts parts(fit_model_);
+    parts.split_poses = true;
     ceres::Problem& problem = *parts.problem;
     int previous = -1;
     std::array<double, kNumJoints> previous_hold{};
@@ -580,22 +604,23 @@ void BodyFitter::FitJointly(const std::vector<FrameObservation>& frames,
       AddPrior(hold, pose, &parts);
       if (previous >= 0 && static_cast<int>(f) == previous + 1) {
         FramePose* before = &(*poses)[previous];
-        problem.AddResidualBlock(new TemporalSmoothnessCost(temporal),
-                                 nullptr,
-                                 before->pose.data(),
-                                 before->translation.data(),
-                                 pose->pose.data(),
-                                 pose->translation.data());
+        parts.Add(new TemporalSmoothnessCost(temporal),
+                  nullptr,
+                  {before->pose.data(),
+                   before->translation.data(),
+                   pose->pose.data(),
+                   pose->translation.data()},
+                  {kAllJoints, 0, kAllJoints, 0});
         if (options_.occluded_hold_weight > 0) {
           // A joint hidden in either frame moves little between them.
           std::array<double, kNumJoints> pair_hold;
           for (int j = 0; j < kNumJoints; ++j) {
             pair_hold[j] = std::max(hold[j], previous_hold[j]);
           }
-          problem.AddResidualBlock(new JointHoldCost(pair_hold),
-                                   nullptr,
-                                   before->pose.data(),
-                                   pose->pose.data());
+          parts.Add(new JointHoldCost(pair_hold),
+                    nullptr,
+                    {before->pose.data(), pose->pose.data()},
+                    {kAllJoints, kAllJoints});
         }
       }
       previous = static_cast<int>(f);
@@ -624,7 +649,10 @@ void BodyFitter::FitJointly(const std::vector<FrameObservation>& frames,
                 << options_.joint_outer_iterations << ": cost "
                 << summary.initial_cost << " -> " << summary.final_cost << ", "
                 << summary.iterations.size() << " iterations, "
-                << summary.total_time_in_seconds << " s";
+                << summary.total_time_in_seconds << " s (Jacobians "
+                << summary.jacobian_evaluation_time_in_seconds
+                << " s, linear solver " << summary.linear_solver_time_in_seconds
+                << " s)";
     }
   }
 }

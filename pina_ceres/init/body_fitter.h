@@ -471,6 +471,8 @@ class BodyFitter {
   // number of vertices in its subtree.
   std::vector<int> dominant_joint_;
   std::array<int, kNumJoints> subtree_vertices_{};
+  // Per vertex, the joints whose pose moves it (BodyPoint::Chain).
+  std::vector<uint32_t> vertex_chains_;
   // The template body's distance field, whose tree PosedDistanceField reuses.
   MeshDistanceField rest_distance_;
 };
