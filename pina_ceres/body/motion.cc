@@ -18,25 +18,6 @@ namespace {
 
 constexpr double kDegree = M_PI / 180.0;
 
-enum Joint {
-  kPelvis = 0,
-  kLeftHip = 1,
-  kRightHip = 2,
-  kSpine1 = 3,
-  kLeftKnee = 4,
-  kRightKnee = 5,
-  kSpine2 = 6,
-  kLeftAnkle = 7,
-  kRightAnkle = 8,
-  kSpine3 = 9,
-  kNeck = 12,
-  kHead = 15,
-  kLeftShoulder = 16,
-  kRightShoulder = 17,
-  kLeftElbow = 18,
-  kRightElbow = 19,
-};
-
 // squat_arms_up repeats its squat every kSquatArmsUpPeriod frames.
 constexpr int kSquatArmsUpPeriod = 12;
 

@@ -97,11 +97,6 @@ double Degrees(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
          180.0 / M_PI;
 }
 
-constexpr int kLeftHip = 1, kLeftKnee = 4, kLeftAnkle = 7, kRightHip = 2,
-              kRightKnee = 5, kRightAnkle = 8, kHead = 15, kLeftElbow = 18,
-              kLeftWrist = 20, kRightWrist = 21, kLeftShoulder = 16,
-              kRightShoulder = 17;
-
 TEST(Motion, SquatArmsUpIsADeepSquatWithFeetOnTheFloorAndArmsOverhead) {
   const PoseSequence squat = MakeProceduralMotion("squat_arms_up", 12, 0.0);
   const double floor = LowestY(PoseVector::Zero(), Eigen::Vector3d::Zero());

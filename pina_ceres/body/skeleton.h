@@ -20,6 +20,34 @@ inline constexpr int kNumBodyPoseParameters =
 // 16 left_shoulder, 17 right_shoulder, 18 left_elbow, 19 right_elbow,
 // 20 left_wrist, 21 right_wrist, 22 left_hand, 23 right_hand.
 extern const std::array<const char*, kNumJoints> kJointNames;
+// The same order by name, for code that poses or reads particular joints.
+enum SmplJoint : int {
+  kPelvis = 0,
+  kLeftHip = 1,
+  kRightHip = 2,
+  kSpine1 = 3,
+  kLeftKnee = 4,
+  kRightKnee = 5,
+  kSpine2 = 6,
+  kLeftAnkle = 7,
+  kRightAnkle = 8,
+  kSpine3 = 9,
+  kLeftFoot = 10,
+  kRightFoot = 11,
+  kNeck = 12,
+  kLeftCollar = 13,
+  kRightCollar = 14,
+  kHead = 15,
+  kLeftShoulder = 16,
+  kRightShoulder = 17,
+  kLeftElbow = 18,
+  kRightElbow = 19,
+  kLeftWrist = 20,
+  kRightWrist = 21,
+  kLeftHand = 22,
+  kRightHand = 23,
+};
+
 // Parent of each joint; -1 for the root (stored as uint32 -1 in SMPL's
 // kintree_table).
 extern const std::array<int, kNumJoints> kSmplParents;

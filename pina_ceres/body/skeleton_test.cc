@@ -75,6 +75,24 @@ TEST(Skeleton, ParentsMatchSmplJointNames) {
   EXPECT_EQ(names.size(), static_cast<size_t>(kNumJoints));
 }
 
+TEST(Skeleton, JointConstantsNameTheirJoints) {
+  EXPECT_STREQ(kJointNames[kPelvis], "pelvis");
+  EXPECT_STREQ(kJointNames[kSpine1], "spine1");
+  EXPECT_STREQ(kJointNames[kSpine3], "spine3");
+  EXPECT_STREQ(kJointNames[kRightFoot], "right_foot");
+  EXPECT_STREQ(kJointNames[kLeftCollar], "left_collar");
+  EXPECT_STREQ(kJointNames[kHead], "head");
+  EXPECT_STREQ(kJointNames[kRightElbow], "right_elbow");
+  EXPECT_STREQ(kJointNames[kLeftWrist], "left_wrist");
+  EXPECT_STREQ(kJointNames[kRightHand], "right_hand");
+  // Every left joint's mirror is the right joint of the same name.
+  EXPECT_EQ(kMirroredJoints[kLeftHip], kRightHip);
+  EXPECT_EQ(kMirroredJoints[kLeftKnee], kRightKnee);
+  EXPECT_EQ(kMirroredJoints[kLeftAnkle], kRightAnkle);
+  EXPECT_EQ(kMirroredJoints[kLeftShoulder], kRightShoulder);
+  EXPECT_EQ(kMirroredJoints[kLeftHand], kRightHand);
+}
+
 TEST(Skeleton, TrainingStartBones) {
   std::set<std::string> names;
   for (const int bone : kTrainingStartBones) names.insert(kJointNames[bone]);

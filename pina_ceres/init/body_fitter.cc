@@ -24,9 +24,6 @@
 namespace pina {
 namespace {
 
-constexpr int kLeftHip = 1;  // SMPL joint indices.
-constexpr int kRightHip = 2;
-
 // Whether observed point `i` lies on a thin part of the silhouette (a limb).
 bool OnThinPart(const FrameObservation& frame, int i) {
   return i < static_cast<int>(frame.on_thin_part.size()) &&

@@ -209,7 +209,6 @@ double LaggingArmWristError(double limb_robust_scale) {
   FramePose start;
   start.pose = squat.poses[0];
   start.translation = squat.translations[0];
-  constexpr int kLeftShoulder = 16;
   const Eigen::Vector3d shoulder = start.pose.segment<3>(3 * kLeftShoulder);
   const Eigen::Matrix3d lowered =
       Eigen::AngleAxisd(60 * kDegree, Eigen::Vector3d::UnitZ()) *

@@ -27,7 +27,7 @@ constexpr int kNumCocoKeypoints = 18;
 // hip inserted at 8 and six foot keypoints appended).
 constexpr std::array<int, kNumCocoKeypoints> kCocoToBody25 = {
     0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18};
-constexpr int kMidHip = 8, kRightHip = 9, kLeftHip = 12;
+constexpr int kBody25MidHip = 8, kBody25RightHip = 9, kBody25LeftHip = 12;
 
 double ReadNumber(const cv::FileNode& node,
                   const std::string& path,
@@ -88,12 +88,12 @@ Keypoints2d ReadPerson(const cv::FileNode& values, const std::string& path) {
     keypoints.confidence[target] = xyc[2];
   }
   if (coco) {
-    const double right = keypoints.confidence[kRightHip];
-    const double left = keypoints.confidence[kLeftHip];
+    const double right = keypoints.confidence[kBody25RightHip];
+    const double left = keypoints.confidence[kBody25LeftHip];
     if (right >= kConfidentKeypoint && left >= kConfidentKeypoint) {
-      keypoints.pixel[kMidHip] =
-          0.5 * (keypoints.pixel[kRightHip] + keypoints.pixel[kLeftHip]);
-      keypoints.confidence[kMidHip] = std::min(right, left);
+      keypoints.pixel[kBody25MidHip] = 0.5 * (keypoints.pixel[kBody25RightHip] +
+                                              keypoints.pixel[kBody25LeftHip]);
+      keypoints.confidence[kBody25MidHip] = std::min(right, left);
     }
   }
   return keypoints;

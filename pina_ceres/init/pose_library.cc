@@ -9,11 +9,6 @@ namespace pina {
 namespace {
 
 constexpr double kDegree = M_PI / 180.0;
-// SMPL joint indices.
-constexpr int kLeftHip = 1, kRightHip = 2, kSpine1 = 3, kLeftKnee = 4,
-              kRightKnee = 5, kLeftAnkle = 7, kRightAnkle = 8,
-              kLeftShoulder = 16, kRightShoulder = 17, kLeftElbow = 18,
-              kRightElbow = 19;
 
 // Both arms lowered from the T-pose by `down` (negative: raised), then swung
 // forward by `forward` (radians).

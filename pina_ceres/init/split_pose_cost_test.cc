@@ -15,9 +15,6 @@
 namespace pina {
 namespace {
 
-constexpr int kLeftKnee = 4, kRightKnee = 5, kHead = 15, kLeftWrist = 20,
-              kRightWrist = 21;  // SMPL joint indices.
-
 const BodyModel& Body() {
   static const BodyModel body = MakeDefaultBody();
   return body;

@@ -20,7 +20,6 @@ constexpr std::array<std::array<int, 2>, 4> kArmBones = {
     {{16, 18}, {17, 19}, {18, 20}, {19, 21}}};
 constexpr std::array<std::array<int, 2>, 4> kTorsoBones = {
     {{0, 3}, {3, 6}, {6, 9}, {9, 12}}};
-constexpr int kHead = 15;
 
 // Per-bone linear maps, from the template's rest joints.
 BoneMaps MakeBoneMaps(const RestJoints& joints,

@@ -33,12 +33,6 @@ double Distance(const RestJoints& joints, int a, int b) {
   return (joints.row(a) - joints.row(b)).norm();
 }
 
-constexpr int kPelvis = 0, kLeftHip = 1, kRightHip = 2, kLeftKnee = 4,
-              kLeftAnkle = 7, kLeftFoot = 10, kRightKnee = 5, kRightAnkle = 8,
-              kNeck = 12, kHead = 15, kLeftShoulder = 16, kRightShoulder = 17,
-              kLeftElbow = 18, kLeftWrist = 20, kLeftHand = 22,
-              kRightElbow = 19, kRightWrist = 21;
-
 TEST(BodyProportions, RegressorFindsTheScaledJoints) {
   const BodyProportions proportions = Scales(1.1, 0.92, 1.08, 1.1);
   const BodyModel scaled = ScaleBodyProportions(Body(), proportions);

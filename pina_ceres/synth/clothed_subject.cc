@@ -22,14 +22,6 @@ namespace {
 using Eigen::Vector2d;
 using Eigen::Vector3d;
 
-constexpr int kPelvis = 0;
-constexpr int kLeftHip = 1;
-constexpr int kRightHip = 2;
-constexpr int kSpine1 = 3;
-constexpr int kLeftAnkle = 7;
-constexpr int kRightAnkle = 8;
-constexpr int kNeck = 12;
-constexpr int kHead = 15;
 // Lower-body bones: vertices mostly skinned to them are candidates for the
 // skirt / hem blending towards the pelvis.
 constexpr std::array<int, 10> kLowerBodyBones = {

@@ -9,28 +9,6 @@
 namespace pina {
 namespace {
 
-// SMPL joint indices (kJointNames).
-enum Joint {
-  kPelvis = 0,
-  kLeftHip = 1,
-  kRightHip = 2,
-  kLeftKnee = 4,
-  kRightKnee = 5,
-  kLeftAnkle = 7,
-  kRightAnkle = 8,
-  kSpine3 = 9,
-  kLeftFoot = 10,
-  kRightFoot = 11,
-  kNeck = 12,
-  kHead = 15,
-  kLeftElbow = 18,
-  kRightElbow = 19,
-  kLeftWrist = 20,
-  kRightWrist = 21,
-  kLeftHand = 22,
-  kRightHand = 23,
-};
-
 const Eigen::Vector3f kSkin(0.87f, 0.67f, 0.55f);
 const Eigen::Vector3f kHair(0.24f, 0.14f, 0.07f);
 const Eigen::Vector3f kNavy(0.12f, 0.17f, 0.45f);

@@ -259,10 +259,6 @@ TEST(SyntheticSequence, RendersGivenPoses) {
   EXPECT_FALSE(std::filesystem::exists(JoinPath(dir, "depth/000002.png")));
 }
 
-constexpr int kPelvis = 0, kLeftHip = 1, kRightHip = 2, kLeftKnee = 4,
-              kRightKnee = 5, kLeftAnkle = 7, kRightAnkle = 8, kNeck = 12,
-              kHead = 15, kLeftShoulder = 16, kRightShoulder = 17;
-
 // For every frame, whether all `joints` are (or are not) in view.
 bool AllFrames(const std::vector<std::array<bool, kNumJoints>>& in_view,
                const std::vector<int>& joints,
