@@ -645,6 +645,16 @@ int Run() {
                    << ": its body shape (betas) differs from the initial "
                       "poses'; the avatar's is used";
     }
+    if (!avatar_path.empty() &&
+        !gflags::GetCommandLineFlagInfoOrDie("pose_conditioning").is_default &&
+        FLAGS_pose_conditioning !=
+            start_avatar.shape_options.pose_conditioning) {
+      LOG(WARNING) << "--pose_conditioning=" << FLAGS_pose_conditioning
+                   << " ignored: " << avatar_path << "'s shape network is "
+                   << (start_avatar.shape_options.pose_conditioning ? ""
+                                                                    : "not ")
+                   << "pose-conditioned and is used as it is";
+    }
   }
 
   // Stage 2, from the start or from the checkpoint. A stop signal ends it
