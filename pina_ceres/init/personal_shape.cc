@@ -195,7 +195,7 @@ FramePairs PersonalShapeFitter::MakePairs(const FrameObservation& frame,
       candidates.push_back(visible.vertices[i]);
     }
   }
-  const double margin = options_.clothing_margin > 0
+  const double margin = options_.clothing_aware && options_.clothing_margin > 0
                             ? options_.clothing_margin
                             : std::numeric_limits<double>::infinity();
   const int num_points =
@@ -293,6 +293,8 @@ void PersonalShapeFitter::Solve(
   problem.AddParameterBlock(scales, model_.num_scales());
   const int num_frames = static_cast<int>(pairs.size());
   int num_residuals = 0;
+  const double outside_weight =
+      options_.clothing_aware ? options_.outside_weight : 1.0;
   for (int f = 0; f < num_frames; ++f) {
     const auto add_term = [&](const std::vector<DataPair>& term,
                               double weight) {
@@ -301,7 +303,9 @@ void PersonalShapeFitter::Solve(
       ceres::LossFunction* inside_loss =
           scaled_cauchy(options_.robust_scale, mean_weight);
       ceres::LossFunction* outside_loss =
-          scaled_cauchy(options_.outside_robust_scale, mean_weight);
+          options_.clothing_aware
+              ? scaled_cauchy(options_.outside_robust_scale, mean_weight)
+              : inside_loss;
       for (const DataPair& pair : term) {
         std::vector<double*> blocks = {scales};
         for (int v : pair.vertices) blocks.push_back(&heights_[v]);
@@ -311,7 +315,7 @@ void PersonalShapeFitter::Solve(
                                                       pair.target,
                                                       pair.normal,
                                                       1.0,
-                                                      options_.outside_weight),
+                                                      outside_weight),
                                  pair.outside ? outside_loss : inside_loss,
                                  blocks);
         ++num_residuals;

@@ -87,6 +87,11 @@ struct PersonalShapeOptions {
   double outside_weight = 0.4;
   double outside_robust_scale = 0.006;
   double clothing_margin = 0.03;
+  // False (a naked or skin-tight subject, BodyFitOptions::clothing_aware):
+  // points outside the body pull as those inside (weight 1, robust_scale, no
+  // margin). The asymmetric weights would otherwise shrink the body: on the
+  // naked walk the personal body's fit rms went from 5.5 to 7.0 mm with them.
+  bool clothing_aware = true;
 
   // Regularisers.
   double bone_scale_prior_weight = 1e-4;  // Sum of (s - 1)^2.

@@ -232,6 +232,21 @@ void ExpectProportionsRecovered(const Proportions& truth,
   }
 }
 
+// The personal shape of the default body (betas 0) fitted to every frame of
+// `sequence`, at its true poses.
+PersonalShape FitEveryFrame(const std::vector<FrameObservation>& frames,
+                            const SyntheticSequenceOptions& sequence,
+                            const PersonalShapeOptions& options) {
+  return FitPersonalShape(Body(),
+                          Eigen::VectorXd(),
+                          frames,
+                          FramePoses(sequence.poses),
+                          std::vector<bool>(frames.size(), true),
+                          sequence.camera,
+                          SyntheticCamFromWorld(sequence),
+                          options);
+}
+
 // Depth frames of a naked subject the betas cannot reach, with its poses
 // known (betas 0, the truth's own).
 TEST(FitPersonalShape, RecoversProportionsTheBetasCannotReach) {
@@ -243,18 +258,58 @@ TEST(FitPersonalShape, RecoversProportionsTheBetasCannotReach) {
   const std::vector<FrameObservation> frames =
       LoadSyntheticFrames(dir, sequence, options.max_points);
   const std::vector<FramePose> poses = FramePoses(sequence.poses);
-  const PersonalShape shape =
-      FitPersonalShape(Body(),
-                       Eigen::VectorXd(),
-                       frames,
-                       poses,
-                       std::vector<bool>(frames.size(), true),
-                       sequence.camera,
-                       SyntheticCamFromWorld(sequence),
-                       options);
+  const PersonalShape shape = FitEveryFrame(frames, sequence, options);
   ASSERT_EQ(shape.frames_used.size(), frames.size());
   // Measured (clean depth): belly 15.4 -> 7.2 mm.
   ExpectProportionsRecovered(truth, shape, poses, 0.6);
+}
+
+// The same subject with Kinect-like depth noise, as pina_init fits a naked
+// subject (clothing_aware false): the proportions are recovered and the fit
+// error drops. With the clothing-aware weights, noise outside the body pulls
+// less than noise inside it, so that fit ends thinner and its error higher.
+TEST(FitPersonalShape, NakedFitOfNoisyDepthDoesNotShrinkTheBody) {
+  const Proportions truth = LongLegsShortArmsAndABelly();
+  SyntheticSequenceOptions sequence = Sequence("naked");
+  sequence.noise = SensorNoisePreset("kinect");
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(truth.body, sequence, dir);
+  PersonalShapeOptions options = TestOptions();
+  const std::vector<FrameObservation> frames =
+      LoadSyntheticFrames(dir, sequence, options.max_points);
+  const std::vector<FramePose> poses = FramePoses(sequence.poses);
+  const auto fit = [&](bool clothing_aware) {
+    options.clothing_aware = clothing_aware;
+    return FitEveryFrame(frames, sequence, options);
+  };
+  const PersonalShape naked = fit(false);
+  const PersonalShape clothed = fit(true);
+  // The mean offset along the outward rest normals (negative: thinner).
+  std::vector<Eigen::Vector3d> rest_vertices(Body().num_vertices());
+  for (int v = 0; v < Body().num_vertices(); ++v) {
+    rest_vertices[v] = Body().v_template.row(v).transpose();
+  }
+  TriangleMesh rest = BodyMesh(Body(), rest_vertices);
+  rest.ComputeVertexNormals();
+  const auto mean_height = [&](const PersonalShape& shape) {
+    double sum = 0;
+    for (int v = 0; v < Body().num_vertices(); ++v) {
+      sum +=
+          shape.vertex_offsets.row(v).dot(rest.vertex_normals[v].transpose());
+    }
+    return sum / Body().num_vertices();
+  };
+  std::printf(
+      "noisy depth: fit rms %.2f -> %.2f mm (naked), %.2f mm (clothing "
+      "aware); mean offset height %.2f mm (naked), %.2f mm (clothing aware)\n",
+      1e3 * naked.rms_before,
+      1e3 * naked.rms_after,
+      1e3 * clothed.rms_after,
+      1e3 * mean_height(naked),
+      1e3 * mean_height(clothed));
+  ExpectProportionsRecovered(truth, naked, poses, 0.7);
+  EXPECT_LT(naked.rms_after, clothed.rms_after);
+  EXPECT_GT(mean_height(naked), mean_height(clothed));
 }
 
 // The same subject observed as whole surfaces (scans: no camera, every body
@@ -317,16 +372,8 @@ TEST(FitPersonalShape, DoesNotGrowIntoAWideSkirt) {
   const PersonalShapeOptions options = TestOptions();
   const std::vector<FrameObservation> frames =
       LoadSyntheticFrames(dir, sequence, options.max_points);
-  const std::vector<FramePose> poses = FramePoses(sequence.poses);
   const auto fit = [&](const PersonalShapeOptions& fit_options) {
-    return FitPersonalShape(Body(),
-                            Eigen::VectorXd(),
-                            frames,
-                            poses,
-                            std::vector<bool>(frames.size(), true),
-                            sequence.camera,
-                            SyntheticCamFromWorld(sequence),
-                            fit_options);
+    return FitEveryFrame(frames, sequence, fit_options);
   };
   // Pelvis, thighs and the lower spine: what the skirt covers.
   const std::vector<int> covered = VerticesOf({0, 1, 2, 3});

@@ -382,13 +382,16 @@ BodyFitResult FitSequence(const BodyModel& body,
     poses[f].pose = result.poses.poses[f];
     poses[f].translation = result.poses.translations[f];
   }
+  PersonalShapeOptions personal_options;
+  personal_options.clothing_aware = options.clothing_aware;
   const PersonalShape shape = FitPersonalShape(body,
                                                result.poses.betas,
                                                frames,
                                                poses,
                                                result.valid,
                                                camera,
-                                               cam_from_world);
+                                               cam_from_world,
+                                               personal_options);
   const BodyModel personal = PersonalizedBody(body, result.poses.betas, shape);
   WriteBodyModel(personal_body_path, personal);
   LOG(INFO) << "personal body (bone scales and offsets beyond the betas, "
