@@ -349,6 +349,20 @@ class BodyFitter {
                   int num_threads,
                   FramePose* pose,
                   BetasVector* betas) const;
+  // The joint pass's safeguard: every frame usable[u] (FrameObservation::
+  // usable) that was valid before (was_valid[f]) and is not in `assessed`
+  // (the joint pass left it invalid: the shared shape moved under it, or its
+  // neighbours pulled it away) is fitted again from before[f] at `betas`
+  // against its valid neighbours in `poses` (held), and keeps the better of
+  // the two by score. Returns the number of frames whose pose was replaced.
+  int RepairFrames(const std::vector<FrameObservation>& frames,
+                   const std::vector<int>& usable,
+                   const std::vector<FramePose>& before,
+                   const std::vector<bool>& was_valid,
+                   const BetasVector& betas,
+                   int outer_iterations,
+                   std::vector<FramePose>* poses,
+                   std::vector<FrameAssessment>* assessed) const;
   // All frames and the shape together; frames with use[f] false are skipped.
   void FitJointly(const std::vector<FrameObservation>& frames,
                   const std::vector<bool>& use,
@@ -407,8 +421,22 @@ class BodyFitter {
   void AddPrior(const std::array<double, kNumJoints>& hold_weights,
                 FramePose* pose,
                 ProblemParts* parts) const;
-  // The end of a fit: refinement against the neighbours, the joint pass, the
-  // final assessment and the result.
+  // Frame usable[u] fitted from `start` at `betas` (held) against the valid
+  // ones of its neighbours usable[u - 1] and usable[u + 1] in `around` (held):
+  // the pose and its assessment.
+  void RefitAgainstNeighbors(
+      const std::vector<FrameObservation>& frames,
+      const std::vector<int>& usable,
+      int u,
+      const FramePose& start,
+      const std::vector<FramePose>& around,
+      const std::vector<FrameAssessment>& around_assessed,
+      const BetasVector& betas,
+      int outer_iterations,
+      FramePose* pose,
+      FrameAssessment* assessment) const;
+  // The end of a fit: refinement against the neighbours, the joint pass (and
+  // RepairFrames), the final assessment and the result.
   void FinishFit(const std::vector<FrameObservation>& frames,
                  const std::vector<int>& usable,
                  int refine_outer_iterations,

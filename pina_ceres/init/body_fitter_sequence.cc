@@ -417,6 +417,90 @@ BodyFitResult BodyFitter::Refine(const std::vector<FrameObservation>& frames,
   return result;
 }
 
+void BodyFitter::RefitAgainstNeighbors(
+    const std::vector<FrameObservation>& frames,
+    const std::vector<int>& usable,
+    int u,
+    const FramePose& start,
+    const std::vector<FramePose>& around,
+    const std::vector<FrameAssessment>& around_assessed,
+    const BetasVector& betas,
+    int outer_iterations,
+    FramePose* pose,
+    FrameAssessment* assessment) const {
+  const int num_usable = static_cast<int>(usable.size());
+  std::vector<const FramePose*> neighbors;
+  if (u > 0 && around_assessed[usable[u - 1]].valid) {
+    neighbors.push_back(&around[usable[u - 1]]);
+  }
+  if (u + 1 < num_usable && around_assessed[usable[u + 1]].valid) {
+    neighbors.push_back(&around[usable[u + 1]]);
+  }
+  *pose = start;
+  BetasVector frame_betas = betas;
+  FitFrame(frames[usable[u]],
+           neighbors,
+           outer_iterations,
+           options_.inner_iterations,
+           0,
+           false,
+           1,
+           pose,
+           &frame_betas);
+  *assessment = Assess(frames[usable[u]], *pose, betas);
+}
+
+int BodyFitter::RepairFrames(const std::vector<FrameObservation>& frames,
+                             const std::vector<int>& usable,
+                             const std::vector<FramePose>& before,
+                             const std::vector<bool>& was_valid,
+                             const BetasVector& betas,
+                             int outer_iterations,
+                             std::vector<FramePose>* poses,
+                             std::vector<FrameAssessment>* assessed) const {
+  CHECK_EQ(frames.size(), before.size());
+  CHECK_EQ(frames.size(), was_valid.size());
+  CHECK_EQ(frames.size(), poses->size());
+  CHECK_EQ(frames.size(), assessed->size());
+  std::vector<int> broken;
+  for (int u = 0; u < static_cast<int>(usable.size()); ++u) {
+    const int f = usable[u];
+    if (was_valid[f] && !(*assessed)[f].valid) broken.push_back(u);
+  }
+  // Neighbours as the joint pass left them; the repaired frames are
+  // independent of each other.
+  const std::vector<FramePose> after = *poses;
+  const std::vector<FrameAssessment> after_assessed = *assessed;
+  std::vector<char> replaced(broken.size(), 0);
+  ParallelFor(0, static_cast<int64_t>(broken.size()), [&](int64_t i) {
+    const int f = usable[broken[i]];
+    FramePose pose;
+    FrameAssessment repaired;
+    RefitAgainstNeighbors(frames,
+                          usable,
+                          broken[i],
+                          before[f],
+                          after,
+                          after_assessed,
+                          betas,
+                          outer_iterations,
+                          &pose,
+                          &repaired);
+    if (options_.verbose) {
+      LOG(INFO) << frames[f].name << ": invalid after the joint pass (score "
+                << 1e3 * after_assessed[f].score
+                << " mm), refitted from before it: " << 1e3 * repaired.score
+                << " mm" << (repaired.valid ? "" : " (still invalid)");
+    }
+    if (repaired.score < after_assessed[f].score) {
+      (*poses)[f] = pose;
+      (*assessed)[f] = repaired;
+      replaced[i] = 1;
+    }
+  });
+  return static_cast<int>(std::count(replaced.begin(), replaced.end(), 1));
+}
+
 void BodyFitter::FinishFit(const std::vector<FrameObservation>& frames,
                            const std::vector<int>& usable,
                            int refine_outer_iterations,
@@ -438,25 +522,18 @@ void BodyFitter::FinishFit(const std::vector<FrameObservation>& frames,
     const std::vector<FrameAssessment> tracked_assessed = assessed;
     ParallelFor(0, num_usable, [&](int64_t u) {
       const int f = usable[u];
-      std::vector<const FramePose*> neighbors;
-      if (u > 0 && tracked_assessed[usable[u - 1]].valid) {
-        neighbors.push_back(&tracked[usable[u - 1]]);
-      }
-      if (u + 1 < num_usable && tracked_assessed[usable[u + 1]].valid) {
-        neighbors.push_back(&tracked[usable[u + 1]]);
-      }
-      FramePose pose = tracked[f];
-      BetasVector frame_betas = betas;
-      FitFrame(frames[f],
-               neighbors,
-               refine_outer_iterations,
-               options_.inner_iterations,
-               0,
-               false,
-               1,
-               &pose,
-               &frame_betas);
-      const FrameAssessment refined = Assess(frames[f], pose, betas);
+      FramePose pose;
+      FrameAssessment refined;
+      RefitAgainstNeighbors(frames,
+                            usable,
+                            u,
+                            tracked[f],
+                            tracked,
+                            tracked_assessed,
+                            betas,
+                            refine_outer_iterations,
+                            &pose,
+                            &refined);
       if (refined.score < tracked_assessed[f].score + 1e-3) {
         poses[f] = pose;
         assessed[f] = refined;
@@ -465,14 +542,23 @@ void BodyFitter::FinishFit(const std::vector<FrameObservation>& frames,
   }
 
   // Joint pass: all valid frames and the shared shape.
-  if (options_.joint_pass) {
-    std::vector<bool> use(num_frames, false);
-    for (int f : usable) use[f] = assessed[f].valid;
-    FitJointly(frames, use, &poses, &betas);
-  }
+  std::vector<bool> use(num_frames, false);
+  for (int f : usable) use[f] = assessed[f].valid;
+  const std::vector<FramePose> before_joint_pass = poses;
+  if (options_.joint_pass) FitJointly(frames, use, &poses, &betas);
   ParallelFor(0, num_usable, [&](int64_t u) {
     assessed[usable[u]] = Assess(frames[usable[u]], poses[usable[u]], betas);
   });
+  if (options_.joint_pass) {
+    RepairFrames(frames,
+                 usable,
+                 before_joint_pass,
+                 use,
+                 betas,
+                 std::max(1, refine_outer_iterations),
+                 &poses,
+                 &assessed);
+  }
 
   // Skipped frames: the pose of the nearest usable frame (invalid anyway).
   for (int f = 0, u = 0; f < num_frames; ++f) {

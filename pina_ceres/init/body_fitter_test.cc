@@ -628,6 +628,73 @@ TEST(BodyFitter, ATurnTheNextFramesConfirmIsKept) {
   }
 }
 
+// The joint pass's safeguard (RepairFrames): a frame that was valid and that
+// the pass left invalid (here frame 2 turned half a turn away) is fitted again
+// from its pose before the pass and recovers; frames still valid, and a frame
+// that was invalid before, are left as they are.
+TEST(BodyFitter, RepairFramesRefitsAFrameTheJointPassBrokeFromItsPoseBefore) {
+  const BodyFitOptions options = FastOptions();
+  const SyntheticSequenceOptions sequence = SmallSequence("naked", "clean");
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(Body(), sequence, dir);
+  const std::vector<FrameObservation> frames =
+      LoadSyntheticFrames(dir, sequence, options.max_points);
+  const BodyFitter fitter(
+      Body(), sequence.camera, SyntheticCamFromWorld(sequence), options);
+  const BetasVector betas = BetasVector::Zero();
+  const int num_frames = static_cast<int>(frames.size());
+  std::vector<FramePose> before(num_frames);
+  for (int f = 0; f < num_frames; ++f) {
+    before[f].pose = sequence.poses.poses[f];
+    before[f].translation = sequence.poses.translations[f];
+  }
+  std::vector<FramePose> after = before;
+  after[2].pose.head<3>() = Eigen::Vector3d(0, M_PI, 0);
+  std::vector<FrameAssessment> assessed(num_frames);
+  for (int f = 0; f < num_frames; ++f) {
+    assessed[f] = fitter.Assess(frames[f], after[f], betas);
+  }
+  ASSERT_TRUE(assessed[0].valid);
+  ASSERT_TRUE(assessed[1].valid);
+  ASSERT_FALSE(assessed[2].valid);
+  const std::vector<int> usable = {0, 1, 2};
+
+  // Frame 2 was invalid before the pass too: nothing to repair.
+  std::vector<FramePose> untouched = after;
+  std::vector<FrameAssessment> untouched_assessed = assessed;
+  EXPECT_EQ(fitter.RepairFrames(frames,
+                                usable,
+                                before,
+                                {true, true, false},
+                                betas,
+                                1,
+                                &untouched,
+                                &untouched_assessed),
+            0);
+  EXPECT_FALSE(untouched_assessed[2].valid);
+
+  const double broken_score = assessed[2].score;
+  EXPECT_EQ(fitter.RepairFrames(frames,
+                                usable,
+                                before,
+                                {true, true, true},
+                                betas,
+                                1,
+                                &after,
+                                &assessed),
+            1);
+  std::printf("frame 2: score %.2f mm broken, %.2f mm repaired\n",
+              1e3 * broken_score,
+              1e3 * assessed[2].score);
+  EXPECT_TRUE(assessed[2].valid);
+  EXPECT_LT(assessed[2].score, broken_score);
+  EXPECT_LT(JointAngle(after[2].pose, sequence.poses.poses[2], 0),
+            10 * kDegree);
+  for (int f = 0; f < 2; ++f) {
+    EXPECT_EQ(after[f].pose, before[f].pose) << "frame " << f;
+  }
+}
+
 // A body that has sunk into a wide dress (legs folded under it, so that every
 // observed point outside it passes for clothing) leaves the mask's rows above
 // and below it uncovered: the frame is invalid, while the true body under the
