@@ -114,6 +114,12 @@ DEFINE_double(skinning_prior_weight,
               "Weight of the skinning network's prior towards the body's "
               "skinning weights diffused into the canonical volume (clothing "
               "off the body follows the body parts around it); 0: off.");
+DEFINE_double(skinning_prior_parent_blend,
+              pina::DiffusedSkinningOptions().parent_blend,
+              "Off the body, the skinning prior's target passes up to this "
+              "fraction of each bone's weight to its parent (2 cm out: none, "
+              "10 cm out: all of it), so that a skirt hangs from the pelvis "
+              "instead of following one thigh on each side; 0: off.");
 DEFINE_double(skinning_smoothness_weight,
               pina::SkinningPriorOptions().smoothness_weight,
               "Weight of the spatial smoothness of the skinning weights.");
@@ -231,6 +237,8 @@ JointFitOptions FitOptionsFromFlags() {
   options.frames_per_round = FLAGS_frames_per_round;
   options.skinning_prior.weight = FLAGS_skinning_prior_weight;
   options.skinning_prior.smoothness_weight = FLAGS_skinning_smoothness_weight;
+  options.skinning_prior.diffused.parent_blend =
+      FLAGS_skinning_prior_parent_blend;
   options.optimize_poses = FLAGS_optimize_poses;
   options.optimize_skinning = FLAGS_optimize_skinning;
   options.time_limit_seconds = FLAGS_time_limit;
@@ -470,6 +478,9 @@ int Run() {
                        FLAGS_init_max_points > 0,
                    "point counts must be positive");
   PINA_INPUT_CHECK(FLAGS_mesh_every >= 0, "--mesh_every must be >= 0");
+  PINA_INPUT_CHECK(FLAGS_skinning_prior_parent_blend >= 0 &&
+                       FLAGS_skinning_prior_parent_blend <= 1,
+                   "--skinning_prior_parent_blend must be in [0, 1]");
   PINA_INPUT_CHECK(FLAGS_free_space_weight >= 0,
                    "--free_space_weight must be >= 0");
   // Validated before the fit, used for the outputs after it.

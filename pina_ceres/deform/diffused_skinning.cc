@@ -11,6 +11,7 @@
 #include "pina_ceres/geometry/mesh_distance.h"
 #include "pina_ceres/geometry/triangle.h"
 #include "pina_ceres/util/error.h"
+#include "pina_ceres/util/math.h"
 #include "pina_ceres/util/parallel.h"
 
 namespace pina {
@@ -310,6 +311,23 @@ SkinningWeightGrid DiffuseSkinningWeights(
     const double sum = node_weights.col(n).sum();
     CHECK_GT(sum, 0.0);
     node_weights.col(n) /= sum;
+  }
+  if (options.parent_blend > 0.0) {
+    const GridLattice lattice = GridLattice::FromBox(box, previous_dims);
+    ParallelFor(0, node_weights.cols(), [&](int64_t n) {
+      const double d = distance.SignedDistance(lattice.NodePosition(n));
+      const double blend =
+          options.parent_blend *
+          SmoothStep(options.parent_blend_start, options.parent_blend_end, d);
+      if (blend <= 0.0) return;
+      const Eigen::VectorXd own = node_weights.col(n);
+      Eigen::VectorXd moved = (1.0 - blend) * own;
+      for (int bone = 0; bone < kNumJoints; ++bone) {
+        const int parent = bone == 0 ? 0 : kSmplParents[bone];
+        moved[parent] += blend * own[bone];
+      }
+      node_weights.col(n) = moved;
+    });
   }
   SkinningWeightGrid grid(box, previous_dims);
   grid.mutable_node_weights() = std::move(node_weights);

@@ -64,6 +64,16 @@ struct DiffusedSkinningOptions {
   // (Frobenius norms over all bones) or max_iterations.
   double tolerance = 1e-6;
   int max_iterations = 2000;
+  // Clothing far from the body hangs from further up the skeleton (a skirt
+  // from the hips, not from each thigh): after the solve, a node at distance
+  // d outside the body moves the fraction b = parent_blend x smoothstep(
+  // parent_blend_start, parent_blend_end, d) of every bone's weight to the
+  // bone's parent (the root keeps its own), w <- (1 - b) w + b P w. Between
+  // the legs the thighs' weights then pass to the pelvis, so the two sides of
+  // a skirt no longer follow one thigh each. 0: off.
+  double parent_blend = 0.0;
+  double parent_blend_start = 0.02;
+  double parent_blend_end = 0.10;
 };
 
 // What the solve did, for logs and tests.

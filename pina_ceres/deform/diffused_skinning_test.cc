@@ -123,6 +123,30 @@ class DiffusedBodySkinning : public testing::Test {
            g.col(3);
   }
 
+  // A skirt's hem in the canonical (Da-) pose: a ring of 36 points (point 9
+  // in front, +z) at 75 % of the way from the pelvis to the knees, 7 cm clear
+  // of the legs, between and around them.
+  Eigen::Matrix3Xd SkirtHem() const {
+    const Eigen::Vector3d pelvis = CanonicalJoint(0);
+    const double knee_y = 0.5 * (CanonicalJoint(4).y() + CanonicalJoint(5).y());
+    const Eigen::Vector3d center(
+        pelvis.x(), pelvis.y() + 0.75 * (knee_y - pelvis.y()), pelvis.z());
+    const MeshDistanceField distance(*canonical_);
+    Eigen::Matrix3Xd hem(3, 36);
+    for (int a = 0; a < 36; ++a) {
+      const double angle = 2.0 * M_PI * a / 36;
+      const Eigen::Vector3d direction(std::cos(angle), 0.0, std::sin(angle));
+      // The outermost radius within 7 cm of the body, plus the clearance.
+      double radius = 0.6;
+      while (radius > 0.0 &&
+             distance.SignedDistance(center + radius * direction) > 0.07) {
+        radius -= 0.005;
+      }
+      hem.col(a) = center + (radius + 0.005) * direction;
+    }
+    return hem;
+  }
+
   static BodyModel* body_;
   static BodyPoser* poser_;
   static CanonicalSkeleton* skeleton_;
@@ -167,27 +191,8 @@ TEST_F(DiffusedBodySkinning, IsAPartitionOfUnityCloseToTheBodyOnItsSurface) {
   EXPECT_LT(l1, 0.2);
 }
 
-// A skirt's hem in the canonical (Da-) pose: a ring at 75 % of the way from
-// the pelvis to the knees, 7 cm clear of the legs, between and around them.
 TEST_F(DiffusedBodySkinning, SkinsASkirtsHemWithThePelvisAndThighs) {
-  const Eigen::Vector3d pelvis = CanonicalJoint(0);
-  const double knee_y = 0.5 * (CanonicalJoint(4).y() + CanonicalJoint(5).y());
-  const double hem_y = pelvis.y() + 0.75 * (knee_y - pelvis.y());
-  const MeshDistanceField distance(*canonical_);
-  Eigen::Matrix3Xd hem(3, 36);
-  for (int a = 0; a < 36; ++a) {
-    const double angle = 2.0 * M_PI * a / 36;
-    const Eigen::Vector3d direction(std::cos(angle), 0.0, std::sin(angle));
-    // The outermost radius within 7 cm of the body, plus the clearance.
-    double radius = 0.6;
-    while (radius > 0.0 && distance.SignedDistance(
-                               Eigen::Vector3d(pelvis.x(), hem_y, pelvis.z()) +
-                               radius * direction) > 0.07) {
-      radius -= 0.005;
-    }
-    hem.col(a) = Eigen::Vector3d(pelvis.x(), hem_y, pelvis.z()) +
-                 (radius + 0.005) * direction;
-  }
+  const Eigen::Matrix3Xd hem = SkirtHem();
   const Eigen::MatrixXd w = grid_->Weights(hem);
   for (int a = 0; a < 36; ++a) {
     // Pelvis, hips, spine1, knees.
@@ -199,6 +204,54 @@ TEST_F(DiffusedBodySkinning, SkinsASkirtsHemWithThePelvisAndThighs) {
         << "hem point " << a << ": " << hem.col(a).transpose();
     EXPECT_LT(hands, 0.01) << "hem point " << a;
   }
+}
+
+// With parent_blend the thighs' weights off the body pass to the pelvis: on
+// the hem ring (7 cm out: smoothstep(2, 10, 7 cm) = 0.66 of the blend) the
+// pelvis gains what the hips lose (more than half of the weight at the front
+// and back between the legs), and nodes within parent_blend_start of the body
+// keep their weights.
+TEST_F(DiffusedBodySkinning, ParentBlendHangsASkirtsHemFromThePelvis) {
+  DiffusedSkinningOptions options;
+  options.parent_blend = 1.0;
+  const SkinningWeightGrid blended =
+      DiffuseBodySkinningWeights(*poser_, *skeleton_, options);
+  const Eigen::MatrixXd& nodes = blended.node_weights();
+  EXPECT_GE(nodes.minCoeff(), 0.0);
+  EXPECT_LT((nodes.colwise().sum().array() - 1.0).abs().maxCoeff(), 1e-12);
+
+  const Eigen::Matrix3Xd hem = SkirtHem();
+  const Eigen::MatrixXd plain = grid_->Weights(hem);
+  const Eigen::MatrixXd w = blended.Weights(hem);
+  for (int a = 0; a < 36; ++a) {
+    EXPECT_GT(w(0, a), plain(0, a) + 0.3) << "hem point " << a;
+    EXPECT_LT(w(1, a) + w(2, a), plain(1, a) + plain(2, a))
+        << "hem point " << a;
+  }
+  for (int a : {9, 27}) {  // Front and back, between the legs.
+    std::printf(
+        "hem point %d: pelvis %.2f -> %.2f, hips %.2f / %.2f -> "
+        "%.2f / %.2f\n",
+        a,
+        plain(0, a),
+        w(0, a),
+        plain(1, a),
+        plain(2, a),
+        w(1, a),
+        w(2, a));
+    EXPECT_GT(w(0, a), 0.5) << "hem point " << a;
+  }
+
+  const MeshDistanceField distance(*canonical_);
+  const Eigen::Matrix3Xd positions = blended.NodePositions();
+  int near = 0;
+  for (Eigen::Index n = 0; n < positions.cols(); ++n) {
+    if (distance.SignedDistance(positions.col(n)) > options.parent_blend_start)
+      continue;
+    ++near;
+    ASSERT_EQ(nodes.col(n), grid_->node_weights().col(n)) << "node " << n;
+  }
+  EXPECT_GT(near, 1000);
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include "pina_ceres/geometry/iso_surface.h"
 #include "pina_ceres/geometry/mesh_distance.h"
 #include "pina_ceres/util/error.h"
+#include "pina_ceres/util/math.h"
 #include "pina_ceres/util/parallel.h"
 
 namespace pina {
@@ -30,11 +31,6 @@ constexpr std::array<int, 10> kLowerBodyBones = {
 // gives the bone direction.
 constexpr std::array<int, 4> kWrinkleJoints = {18, 19, 4, 5};
 constexpr std::array<int, 4> kWrinkleChildren = {20, 21, 7, 8};
-
-double SmoothStep(double edge0, double edge1, double x) {
-  const double t = std::clamp((x - edge0) / (edge1 - edge0), 0.0, 1.0);
-  return t * t * (3 - 2 * t);
-}
 
 // Polynomial smooth minimum (Quilez): min(a, b) minus a blend of up to k / 4
 // where the two are within k, so unions get a fillet instead of a crease.
