@@ -31,7 +31,8 @@
 // (extrapolated), a frame whose fit error jumps re-initialised from the
 // natural pose and then automatically; then every frame refined in parallel
 // against its tracked neighbours; finally all frames and the shared shape
-// jointly. Frames whose fit error exceeds max_fit_rms, or with too few points
+// jointly (a frame that this joint pass leaves invalid is fitted again from
+// its pose before it, RepairFrames). Frames whose fit error exceeds max_fit_rms, or with too few points
 // near the body (min_inlier_fraction), are reported (LOG(WARNING)) and marked
 // invalid.
 //
