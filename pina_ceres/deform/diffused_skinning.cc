@@ -244,6 +244,11 @@ SkinningWeightGrid DiffuseSkinningWeights(
                    "diffused skinning: margin >= 0, decay length >= 0, cell "
                    "size > 0, 1 to 8 levels, tolerance > 0 and iterations > 0 "
                    "expected");
+  PINA_INPUT_CHECK(options.parent_blend >= 0.0 && options.parent_blend <= 1.0 &&
+                       options.parent_blend_start >= 0.0 &&
+                       options.parent_blend_start < options.parent_blend_end,
+                   "diffused skinning: parent blend in [0, 1] and 0 <= blend "
+                   "start < blend end expected");
 
   // The finest lattice: whole coarsest cells over the grown box.
   Eigen::Vector3d box_min, box_max;

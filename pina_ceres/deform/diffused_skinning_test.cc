@@ -94,6 +94,12 @@ TEST(DiffusedSkinning, BadInputIsReported) {
   options = DiffusedSkinningOptions();
   options.decay_length = -1.0;
   EXPECT_THROW(DiffuseSkinningWeights(mesh, weights, options), InputError);
+  options = DiffusedSkinningOptions();
+  options.parent_blend = 1.5;
+  EXPECT_THROW(DiffuseSkinningWeights(mesh, weights, options), InputError);
+  options = DiffusedSkinningOptions();
+  options.parent_blend_end = options.parent_blend_start;
+  EXPECT_THROW(DiffuseSkinningWeights(mesh, weights, options), InputError);
   EXPECT_THROW(DiffuseSkinningWeights(TriangleMesh(), weights), InputError);
 }
 
@@ -207,7 +213,7 @@ TEST_F(DiffusedBodySkinning, SkinsASkirtsHemWithThePelvisAndThighs) {
 }
 
 // With parent_blend the thighs' weights off the body pass to the pelvis: on
-// the hem ring (7 cm out: smoothstep(2, 10, 7 cm) = 0.66 of the blend) the
+// the hem ring (7 cm out: smoothstep(2, 10, 7 cm) = 0.68 of the blend) the
 // pelvis gains what the hips lose (more than half of the weight at the front
 // and back between the legs), and nodes within parent_blend_start of the body
 // keep their weights.

@@ -32,9 +32,9 @@
 // natural pose and then automatically; then every frame refined in parallel
 // against its tracked neighbours; finally all frames and the shared shape
 // jointly (a frame that this joint pass leaves invalid is fitted again from
-// its pose before it, RepairFrames). Frames whose fit error exceeds max_fit_rms, or with too few points
-// near the body (min_inlier_fraction), are reported (LOG(WARNING)) and marked
-// invalid.
+// its pose before it, RepairFrames). Frames whose fit error exceeds
+// max_fit_rms, or with too few points near the body (min_inlier_fraction),
+// are reported (LOG(WARNING)) and marked invalid.
 //
 // Frames: the body is posed in the "world" frame; `cam_from_world` maps it to
 // the camera (x right, y down, z forward). The world's up direction is taken
@@ -351,7 +351,7 @@ class BodyFitter {
                   FramePose* pose,
                   BetasVector* betas) const;
   // The joint pass's safeguard: every frame usable[u] (FrameObservation::
-  // usable) that was valid before (was_valid[f]) and is not in `assessed`
+  // usable) that was valid before (was_valid[f]) and is invalid in `assessed`
   // (the joint pass left it invalid: the shared shape moved under it, or its
   // neighbours pulled it away) is fitted again from before[f] at `betas`
   // against its valid neighbours in `poses` (held), and keeps the better of

@@ -544,8 +544,11 @@ void BodyFitter::FinishFit(const std::vector<FrameObservation>& frames,
   // Joint pass: all valid frames and the shared shape.
   std::vector<bool> use(num_frames, false);
   for (int f : usable) use[f] = assessed[f].valid;
-  const std::vector<FramePose> before_joint_pass = poses;
-  if (options_.joint_pass) FitJointly(frames, use, &poses, &betas);
+  std::vector<FramePose> before_joint_pass;
+  if (options_.joint_pass) {
+    before_joint_pass = poses;
+    FitJointly(frames, use, &poses, &betas);
+  }
   ParallelFor(0, num_usable, [&](int64_t u) {
     assessed[usable[u]] = Assess(frames[usable[u]], poses[usable[u]], betas);
   });

@@ -637,60 +637,83 @@ TEST(BodyFitter, RepairFramesRefitsAFrameTheJointPassBrokeFromItsPoseBefore) {
   const SyntheticSequenceOptions sequence = SmallSequence("naked", "clean");
   const std::string dir = MakeTestDir();
   WriteSyntheticSequence(Body(), sequence, dir);
-  const std::vector<FrameObservation> frames =
+  // Frames 0, 2 and 3 are the sequence's; frame 1 has nothing to fit, so
+  // that the usable index u and the frame index differ.
+  std::vector<FrameObservation> frames =
       LoadSyntheticFrames(dir, sequence, options.max_points);
+  frames.insert(frames.begin() + 1,
+                UnusableFrameObservation("empty", "no points"));
+  const std::vector<int> usable = {0, 2, 3};
+  const std::vector<int> truth_of = {0, -1, 1, 2};  // Frame -> sequence pose.
   const BodyFitter fitter(
       Body(), sequence.camera, SyntheticCamFromWorld(sequence), options);
   const BetasVector betas = BetasVector::Zero();
   const int num_frames = static_cast<int>(frames.size());
   std::vector<FramePose> before(num_frames);
   for (int f = 0; f < num_frames; ++f) {
-    before[f].pose = sequence.poses.poses[f];
-    before[f].translation = sequence.poses.translations[f];
+    const int t = std::max(0, truth_of[f]);
+    before[f].pose = sequence.poses.poses[t];
+    before[f].translation = sequence.poses.translations[t];
   }
+  // Frame 3 before the pass: 12 degrees off about the vertical, the elbows
+  // bent by 20 more, so that its repair has to fit, not just copy.
+  const Eigen::Vector3d root = before[3].pose.head<3>();
+  const Eigen::AngleAxisd turned(
+      Eigen::AngleAxisd(12 * kDegree, Eigen::Vector3d::UnitY()) *
+      Eigen::AngleAxisd(
+          root.norm(),
+          root.norm() > 0 ? root.normalized() : Eigen::Vector3d::UnitY()));
+  before[3].pose.head<3>() = turned.angle() * turned.axis();
+  before[3].pose[3 * kLeftElbow + 1] += 20 * kDegree;
+  before[3].pose[3 * kRightElbow + 1] -= 20 * kDegree;
   std::vector<FramePose> after = before;
-  after[2].pose.head<3>() = Eigen::Vector3d(0, M_PI, 0);
+  after[3].pose = sequence.poses.poses[2];
+  after[3].pose.head<3>() = Eigen::Vector3d(0, M_PI, 0);
   std::vector<FrameAssessment> assessed(num_frames);
-  for (int f = 0; f < num_frames; ++f) {
-    assessed[f] = fitter.Assess(frames[f], after[f], betas);
-  }
+  for (int f : usable) assessed[f] = fitter.Assess(frames[f], after[f], betas);
   ASSERT_TRUE(assessed[0].valid);
-  ASSERT_TRUE(assessed[1].valid);
-  ASSERT_FALSE(assessed[2].valid);
-  const std::vector<int> usable = {0, 1, 2};
+  ASSERT_TRUE(assessed[2].valid);
+  ASSERT_FALSE(assessed[3].valid);
 
-  // Frame 2 was invalid before the pass too: nothing to repair.
+  // Frame 3 was invalid before the pass too: nothing to repair.
   std::vector<FramePose> untouched = after;
   std::vector<FrameAssessment> untouched_assessed = assessed;
   EXPECT_EQ(fitter.RepairFrames(frames,
                                 usable,
                                 before,
-                                {true, true, false},
+                                {true, false, true, false},
                                 betas,
                                 1,
                                 &untouched,
                                 &untouched_assessed),
             0);
-  EXPECT_FALSE(untouched_assessed[2].valid);
+  EXPECT_FALSE(untouched_assessed[3].valid);
 
-  const double broken_score = assessed[2].score;
+  const double broken_score = assessed[3].score;
   EXPECT_EQ(fitter.RepairFrames(frames,
                                 usable,
                                 before,
-                                {true, true, true},
+                                {true, false, true, true},
                                 betas,
                                 1,
                                 &after,
                                 &assessed),
             1);
-  std::printf("frame 2: score %.2f mm broken, %.2f mm repaired\n",
-              1e3 * broken_score,
-              1e3 * assessed[2].score);
-  EXPECT_TRUE(assessed[2].valid);
-  EXPECT_LT(assessed[2].score, broken_score);
-  EXPECT_LT(JointAngle(after[2].pose, sequence.poses.poses[2], 0),
-            10 * kDegree);
-  for (int f = 0; f < 2; ++f) {
+  const double start_error =
+      JointAngle(before[3].pose, sequence.poses.poses[2], 0);
+  const double repaired_error =
+      JointAngle(after[3].pose, sequence.poses.poses[2], 0);
+  std::printf(
+      "frame 3: score %.2f mm broken, %.2f mm repaired; root %.1f deg off "
+      "at the start, %.1f deg after the repair\n",
+      1e3 * broken_score,
+      1e3 * assessed[3].score,
+      start_error / kDegree,
+      repaired_error / kDegree);
+  EXPECT_TRUE(assessed[3].valid);
+  EXPECT_LT(assessed[3].score, broken_score);
+  EXPECT_LT(repaired_error, 0.5 * start_error);
+  for (int f : {0, 2}) {
     EXPECT_EQ(after[f].pose, before[f].pose) << "frame " << f;
   }
 }
