@@ -483,6 +483,11 @@ int Run() {
                    "--skinning_prior_parent_blend must be in [0, 1]");
   PINA_INPUT_CHECK(FLAGS_free_space_weight >= 0,
                    "--free_space_weight must be >= 0");
+  if (FLAGS_skinning_prior_parent_blend > 0 &&
+      FLAGS_skinning_prior_weight <= 0) {
+    LOG(WARNING) << "--skinning_prior_parent_blend has no effect without "
+                    "--skinning_prior_weight (the prior it shapes is off)";
+  }
   // Validated before the fit, used for the outputs after it.
   const MiseOptions mise = MiseOptionsFromFlags();
   // Resuming: the checkpoint, and the initial poses of the run it continues

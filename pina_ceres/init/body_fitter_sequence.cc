@@ -467,6 +467,7 @@ int BodyFitter::RepairFrames(const std::vector<FrameObservation>& frames,
     const int f = usable[u];
     if (was_valid[f] && !(*assessed)[f].valid) broken.push_back(u);
   }
+  if (broken.empty()) return 0;
   // Neighbours as the joint pass left them; the repaired frames are
   // independent of each other.
   const std::vector<FramePose> after = *poses;

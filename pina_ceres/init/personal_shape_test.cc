@@ -285,11 +285,9 @@ TEST(FitPersonalShape, NakedFitOfNoisyDepthDoesNotShrinkTheBody) {
   const PersonalShape naked = fit(false);
   const PersonalShape clothed = fit(true);
   // The mean offset along the outward rest normals (negative: thinner).
-  std::vector<Eigen::Vector3d> rest_vertices(Body().num_vertices());
-  for (int v = 0; v < Body().num_vertices(); ++v) {
-    rest_vertices[v] = Body().v_template.row(v).transpose();
-  }
-  TriangleMesh rest = BodyMesh(Body(), rest_vertices);
+  TriangleMesh rest =
+      BodyPoser(Body(), Eigen::VectorXd())
+          .PosedMesh(PoseVector::Zero(), Eigen::Vector3d::Zero());
   rest.ComputeVertexNormals();
   const auto mean_height = [&](const PersonalShape& shape) {
     double sum = 0;
