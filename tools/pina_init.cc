@@ -294,7 +294,8 @@ int Run() {
   }
   LOG(INFO) << "total: " << num_valid << " of " << num_frames
             << " frames fitted (" << result.num_skipped << " skipped, "
-            << result.num_recovered << " recovered), mean fit rms "
+            << result.num_recovered << " recovered, " << result.num_repaired
+            << " refitted after a joint pass broke them), mean fit rms "
             << (num_valid > 0 ? 1e3 * rms_sum / num_valid : 0.0)
             << " mm over the valid frames, " << result.total_seconds << " s ("
             << (num_frames > 1

@@ -249,6 +249,16 @@ SkinningWeightGrid DiffuseSkinningWeights(
                        options.parent_blend_start < options.parent_blend_end,
                    "diffused skinning: parent blend in [0, 1] and 0 <= blend "
                    "start < blend end expected");
+  for (int bone = 0; bone < kNumJoints; ++bone) {
+    const int parent = options.parents[bone];
+    PINA_INPUT_CHECK(bone == 0 ? parent == -1 : parent >= 0 && parent < bone,
+                     "diffused skinning: parent of bone ",
+                     bone,
+                     " is ",
+                     parent,
+                     " but a tree with parents[0] = -1 and parents[i] < i "
+                     "expected");
+  }
 
   // The finest lattice: whole coarsest cells over the grown box.
   Eigen::Vector3d box_min, box_max;
@@ -328,7 +338,7 @@ SkinningWeightGrid DiffuseSkinningWeights(
       const Eigen::VectorXd own = node_weights.col(n);
       Eigen::VectorXd moved = (1.0 - blend) * own;
       for (int bone = 0; bone < kNumJoints; ++bone) {
-        const int parent = bone == 0 ? 0 : kSmplParents[bone];
+        const int parent = bone == 0 ? 0 : options.parents[bone];
         moved[parent] += blend * own[bone];
       }
       node_weights.col(n) = moved;
@@ -349,10 +359,12 @@ SkinningWeightGrid DiffuseBodySkinningWeights(
     const CanonicalSkeleton& skeleton,
     const DiffusedSkinningOptions& options,
     DiffusedSkinningStats* stats) {
+  DiffusedSkinningOptions model_options = options;
+  model_options.parents = poser.model().parents;
   return DiffuseSkinningWeights(
       poser.PosedMesh(skeleton.canonical_pose(), Eigen::Vector3d::Zero()),
       poser.model().skinning_weights,
-      options,
+      model_options,
       stats);
 }
 

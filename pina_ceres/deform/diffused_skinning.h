@@ -37,6 +37,7 @@
 #define PINA_CERES_DEFORM_DIFFUSED_SKINNING_H_
 
 #include <Eigen/Core>
+#include <array>
 #include <vector>
 
 #include "pina_ceres/body/body_model.h"
@@ -74,6 +75,9 @@ struct DiffusedSkinningOptions {
   double parent_blend = 0.0;
   double parent_blend_start = 0.02;
   double parent_blend_end = 0.10;
+  // The kinematic tree parent_blend follows (parents[0] = -1, parents[i] <
+  // i). DiffuseBodySkinningWeights sets the poser's model's.
+  std::array<int, kNumJoints> parents = kSmplParents;
 };
 
 // What the solve did, for logs and tests.
@@ -95,7 +99,7 @@ SkinningWeightGrid DiffuseSkinningWeights(
     DiffusedSkinningStats* stats = nullptr);
 
 // The same for the poser's body in `skeleton`'s canonical pose with the
-// model's weights.
+// model's weights and kinematic tree (options.parents is overridden).
 SkinningWeightGrid DiffuseBodySkinningWeights(
     const BodyPoser& poser,
     const CanonicalSkeleton& skeleton,

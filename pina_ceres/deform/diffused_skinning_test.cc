@@ -100,6 +100,9 @@ TEST(DiffusedSkinning, BadInputIsReported) {
   options = DiffusedSkinningOptions();
   options.parent_blend_end = options.parent_blend_start;
   EXPECT_THROW(DiffuseSkinningWeights(mesh, weights, options), InputError);
+  options = DiffusedSkinningOptions();
+  options.parents[5] = 7;  // Not a tree ordered from the root.
+  EXPECT_THROW(DiffuseSkinningWeights(mesh, weights, options), InputError);
   EXPECT_THROW(DiffuseSkinningWeights(TriangleMesh(), weights), InputError);
 }
 
@@ -261,4 +264,32 @@ TEST_F(DiffusedBodySkinning, ParentBlendHangsASkirtsHemFromThePelvis) {
 }
 
 }  // namespace
+// The blend follows the tree it is given, not SMPL's: with every bone a child
+// of the root, the nodes beyond the blend's end are skinned by the root alone;
+// with SMPL's tree, the nodes beyond the hands keep the forearms' weights
+// (the wrists' parents).
+TEST_F(DiffusedBodySkinning, ParentBlendFollowsTheGivenTree) {
+  DiffusedSkinningOptions options;
+  options.parent_blend = 1.0;
+  DiffusedSkinningOptions star = options;
+  for (int bone = 1; bone < kNumJoints; ++bone) star.parents[bone] = 0;
+  const SkinningWeightGrid smpl_tree = DiffuseSkinningWeights(
+      *canonical_, poser_->model().skinning_weights, options);
+  const SkinningWeightGrid star_tree = DiffuseSkinningWeights(
+      *canonical_, poser_->model().skinning_weights, star);
+  const MeshDistanceField distance(*canonical_);
+  const Eigen::Matrix3Xd positions = star_tree.NodePositions();
+  int far = 0;
+  double smpl_min_root = 1.0;
+  for (Eigen::Index n = 0; n < positions.cols(); ++n) {
+    if (distance.SignedDistance(positions.col(n)) < options.parent_blend_end)
+      continue;
+    ++far;
+    ASSERT_NEAR(star_tree.node_weights()(0, n), 1.0, 1e-12) << "node " << n;
+    smpl_min_root = std::min(smpl_min_root, smpl_tree.node_weights()(0, n));
+  }
+  EXPECT_GT(far, 1000);
+  EXPECT_LT(smpl_min_root, 0.5);
+}
+
 }  // namespace pina

@@ -255,6 +255,8 @@ struct BodyFitResult {
   std::vector<std::array<bool, kNumJoints>> observed;
   int num_skipped = 0;    // Unusable frames (FrameObservation::usable()).
   int num_recovered = 0;  // Frames a recovery or the backward pass improved.
+  // Frames the joint pass left invalid that were refitted (RepairFrames).
+  int num_repaired = 0;
   // Recoveries that turned the body by more than 90 degrees, weighed over
   // the next frames against the best fit keeping the orientation
   // (BodyFitOptions::recovery_front_back_frames), in frame order.
@@ -354,8 +356,9 @@ class BodyFitter {
   // usable) that was valid before (was_valid[f]) and is invalid in `assessed`
   // (the joint pass left it invalid: the shared shape moved under it, or its
   // neighbours pulled it away) is fitted again from before[f] at `betas`
-  // against its valid neighbours in `poses` (held), and keeps the better of
-  // the two by score. Returns the number of frames whose pose was replaced.
+  // against its valid neighbours in `poses` (held), and keeps the refit when
+  // it is valid or scores better. Returns the number of frames whose pose was
+  // replaced.
   int RepairFrames(const std::vector<FrameObservation>& frames,
                    const std::vector<int>& usable,
                    const std::vector<FramePose>& before,

@@ -493,7 +493,9 @@ int BodyFitter::RepairFrames(const std::vector<FrameObservation>& frames,
                 << " mm), refitted from before it: " << 1e3 * repaired.score
                 << " mm" << (repaired.valid ? "" : " (still invalid)");
     }
-    if (repaired.score < after_assessed[f].score) {
+    // Validity first: the repair exists to make the frame valid again, and a
+    // valid pose at a higher score beats an invalid one.
+    if (repaired.valid || repaired.score < after_assessed[f].score) {
       (*poses)[f] = pose;
       (*assessed)[f] = repaired;
       replaced[i] = 1;
@@ -554,14 +556,14 @@ void BodyFitter::FinishFit(const std::vector<FrameObservation>& frames,
     assessed[usable[u]] = Assess(frames[usable[u]], poses[usable[u]], betas);
   });
   if (options_.joint_pass) {
-    RepairFrames(frames,
-                 usable,
-                 before_joint_pass,
-                 use,
-                 betas,
-                 std::max(1, refine_outer_iterations),
-                 &poses,
-                 &assessed);
+    result.num_repaired = RepairFrames(frames,
+                                       usable,
+                                       before_joint_pass,
+                                       use,
+                                       betas,
+                                       std::max(1, refine_outer_iterations),
+                                       &poses,
+                                       &assessed);
   }
 
   // Skipped frames: the pose of the nearest usable frame (invalid anyway).

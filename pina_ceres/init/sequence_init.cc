@@ -407,6 +407,7 @@ BodyFitResult FitSequence(const BodyModel& body,
   starts.betas = Eigen::VectorXd::Zero(result.poses.betas.size());
   BodyFitResult refined = personal_fitter.Refine(frames, starts);
   refined.num_recovered = result.num_recovered;
+  refined.num_repaired += result.num_repaired;  // Both joint passes.
   refined.first_frame_seconds = result.first_frame_seconds;
   refined.total_seconds += result.total_seconds + shape.seconds;
   int refined_valid = 0;
