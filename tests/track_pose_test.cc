@@ -35,6 +35,7 @@
 #include "pina_ceres/io/image_io.h"
 #include "pina_ceres/synth/synthetic_sequence.h"
 #include "pina_ceres/util/file.h"
+#include "pina_ceres/util/math.h"
 #include "tests/test_util.h"
 
 #ifndef TRACK_POSE_BINARY
@@ -43,8 +44,6 @@
 
 namespace pina {
 namespace {
-
-constexpr double kDegree = M_PI / 180.0;
 
 using Clock = std::chrono::steady_clock;
 double SecondsSince(Clock::time_point start) {

@@ -12,11 +12,10 @@
 #include "pina_ceres/io/npz.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
+#include "pina_ceres/util/math.h"
 
 namespace pina {
 namespace {
-
-constexpr double kDegree = M_PI / 180.0;
 
 // squat_arms_up repeats its squat every kSquatArmsUpPeriod frames.
 constexpr int kSquatArmsUpPeriod = 12;

@@ -13,12 +13,11 @@
 #include <vector>
 
 #include "pina_ceres/init/body_fitter.h"
+#include "pina_ceres/util/math.h"
 #include "pina_ceres/util/parallel.h"
 
 namespace pina {
 namespace {
-
-constexpr double kDegree = M_PI / 180.0;
 
 // The next frame's start from the last two: the root, its translation and
 // the joints `observed` in the last frame continue at their velocity; hidden

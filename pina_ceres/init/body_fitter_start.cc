@@ -13,14 +13,11 @@
 
 #include "pina_ceres/init/body_fitter.h"
 #include "pina_ceres/init/pose_library.h"
+#include "pina_ceres/util/math.h"
 #include "pina_ceres/util/parallel.h"
 
 namespace pina {
-namespace {
-
-constexpr double kDegree = M_PI / 180.0;
-
-}  // namespace
+namespace {}  // namespace
 
 double BodyFitter::FacingBias(const FramePose& pose) const {
   const Eigen::Isometry3d world_from_cam = cam_from_world_.inverse();

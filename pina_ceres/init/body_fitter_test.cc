@@ -11,6 +11,7 @@
 #include "pina_ceres/init/init_test_util.h"
 #include "pina_ceres/init/pose_library.h"
 #include "pina_ceres/synth/synthetic_sequence.h"
+#include "pina_ceres/util/math.h"
 #include "tests/test_util.h"
 
 namespace pina {
@@ -20,8 +21,6 @@ using init_testing::CompareFit;
 using init_testing::FitErrors;
 using init_testing::LoadSyntheticFrames;
 using init_testing::SmallSequence;
-
-constexpr double kDegree = M_PI / 180.0;
 
 const BodyModel& Body() {
   static const BodyModel body = MakeDefaultBody();

@@ -4,11 +4,10 @@
 #include <cmath>
 
 #include "pina_ceres/init/pose_prior.h"
+#include "pina_ceres/util/math.h"
 
 namespace pina {
 namespace {
-
-constexpr double kDegree = M_PI / 180.0;
 
 // Both arms lowered from the T-pose by `down` (negative: raised), then swung
 // forward by `forward` (radians).

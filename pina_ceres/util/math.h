@@ -3,8 +3,12 @@
 #define PINA_CERES_UTIL_MATH_H_
 
 #include <algorithm>
+#include <cmath>
 
 namespace pina {
+
+// Radians per degree.
+constexpr double kDegree = M_PI / 180.0;
 
 // Hermite smooth step: 0 for x <= edge0, 1 for x >= edge1 (edge0 < edge1),
 // 3t^2 - 2t^3 of t = (x - edge0) / (edge1 - edge0) in between.
