@@ -114,6 +114,36 @@ TEST(InitTool, WritesPosesAndMeshesCloseToTheTruth) {
   EXPECT_NE(ReadFileToString(JoinPath(out, "pina_init.log"))
                 .find("frame 0 starts from"),
             std::string::npos);
+
+  // Two passes (a first personal body from frame 0, then both frames on it):
+  // the same outputs, as close to the truth. The default (6 first frames)
+  // runs one pass on a sequence this short.
+  EXPECT_EQ(ReadFileToString(JoinPath(out, "pina_init.log")).find("pass one"),
+            std::string::npos);
+  const ToolRun two_pass =
+      RunInit(root,
+              "--flagfile=seq/seq.flags --output_dir=out2 "
+              "--max_points=600 --personal_first_frames=1");
+  ASSERT_EQ(two_pass.exit_status, 0) << two_pass.err;
+  const std::string out2 = JoinPath(root, "out2");
+  EXPECT_NE(ReadFileToString(JoinPath(out2, "pina_init.log"))
+                .find("pass one: a personal body from the first 1 frames"),
+            std::string::npos);
+  const NpzArchive arrays2 = ReadNpz(JoinPath(out2, "init_poses.npz"));
+  EXPECT_EQ(arrays2.at("valid").values, std::vector<double>({1.0, 1.0}));
+  const BodyModel personal2 = ReadBodyModel(JoinPath(out2, "body.npz"));
+  const PoseSequence fitted2 =
+      ReadPoseSequence(JoinPath(out2, "init_poses.npz"));
+  const BodyPoser poser2(personal2, fitted2.betas);
+  for (int f = 0; f < 2; ++f) {
+    const Eigen::MatrixXd vertices =
+        poser2.PoseVertices(fitted2.poses[f], fitted2.translations[f]);
+    const Eigen::MatrixXd true_vertices =
+        BodyPoser(Body(), Eigen::VectorXd())
+            .PoseVertices(truth.poses[f], truth.translations[f]);
+    const double error = (vertices - true_vertices).rowwise().norm().mean();
+    EXPECT_LT(error, 0.025) << "two passes, frame " << f;
+  }
 }
 
 // A frame without person points (all-zero depth) is skipped with a warning

@@ -100,6 +100,11 @@ DEFINE_bool(personal_body,
             "Fit a personal body beyond the shape coefficients (bone lengths, "
             "soft-tissue offsets) to the valid frames and write it to "
             "OUT/body.npz (a body model for --body_model, with betas 0).");
+DEFINE_int32(personal_first_frames,
+             pina::BodyFitOptions().personal_first_frames,
+             "With --personal_body: fit a first personal body to this many "
+             "first frames, then every frame on it (two passes; 0: one pass "
+             "on the model's body).");
 DEFINE_bool(use_init_poses,
             true,
             "With --init_poses: start frame 0 from its first pose and shape "
@@ -214,6 +219,10 @@ int Run() {
 
   BodyFitOptions fit_options;
   fit_options.max_points = FLAGS_max_points;
+  PINA_INPUT_CHECK(FLAGS_personal_first_frames >= 0,
+                   "--personal_first_frames must not be negative, got ",
+                   FLAGS_personal_first_frames);
+  fit_options.personal_first_frames = FLAGS_personal_first_frames;
   fit_options.max_fit_rms = FLAGS_max_fit_rms;
   fit_options.fit_shape = FLAGS_fit_shape;
   fit_options.num_yaw_candidates = FLAGS_num_yaw_candidates;

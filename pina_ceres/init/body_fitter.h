@@ -149,6 +149,13 @@ struct BodyFitOptions {
   // other proportions lies partly in front of the observation in every pose,
   // and that penalty then outweighs a missed limb (raised arms).
   bool search_fit_shape = true;
+  // Sequence level (FitSequence with a personal body): a first personal body
+  // from the first this many usable frames (their own fit, pass one), then the
+  // whole sequence fitted on it (pass two). With ten shape coefficients the
+  // model misses a person's proportions (arms 8 % too long), and the tracking
+  // then loses raised arms or turns the body; BENCHMARKS.md, stop 18. 0: off;
+  // off when the sequence has no more usable frames than this.
+  int personal_first_frames = 6;
   int search_outer_iterations = 2;
   int search_inner_iterations = 6;
   int outer_iterations = 3;

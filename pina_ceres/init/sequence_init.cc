@@ -368,6 +368,58 @@ BodyFitResult FitSequence(const BodyModel& body,
                           const Eigen::VectorXd& initial_betas,
                           const std::string& personal_body_path,
                           BodyModel* fitted_body) {
+  int num_usable = 0, first_end = 0;
+  for (const FrameObservation& frame : frames) {
+    if (!frame.usable()) continue;
+    if (++num_usable == options.personal_first_frames) {
+      first_end = static_cast<int>(&frame - frames.data()) + 1;
+    }
+  }
+  if (!personal_body_path.empty() && options.personal_first_frames > 0 &&
+      num_usable > options.personal_first_frames) {
+    // Pass one: the first frames and their personal body (written to the
+    // same path, which pass two overwrites).
+    BodyFitOptions single_pass = options;
+    single_pass.personal_first_frames = 0;
+    const std::vector<FrameObservation> first(frames.begin(),
+                                              frames.begin() + first_end);
+    BodyModel first_body;
+    const BodyFitResult first_fit = FitSequence(body,
+                                                single_pass,
+                                                first,
+                                                camera,
+                                                cam_from_world,
+                                                first_starts,
+                                                initial_betas,
+                                                personal_body_path,
+                                                &first_body);
+    int first_valid = 0;
+    for (bool valid : first_fit.valid) first_valid += valid;
+    if (first_valid > 0 && std::filesystem::exists(personal_body_path)) {
+      LOG(INFO) << "pass one: a personal body from the first " << first_end
+                << " frames (" << first_valid << " valid, "
+                << first_fit.total_seconds
+                << " s); pass two fits every frame on it";
+      // The automatic start searches again with the new body; a user's start
+      // (given with its shape) stands.
+      const std::vector<FramePose> second_starts =
+          initial_betas.size() > 0 ? first_starts : std::vector<FramePose>();
+      BodyFitResult result = FitSequence(first_body,
+                                         single_pass,
+                                         frames,
+                                         camera,
+                                         cam_from_world,
+                                         second_starts,
+                                         Eigen::VectorXd(),
+                                         personal_body_path,
+                                         fitted_body);
+      result.total_seconds += first_fit.total_seconds;
+      return result;
+    }
+    LOG(WARNING) << "pass one (the first " << first_end
+                 << " frames) gave no personal body; fitting the sequence "
+                    "in one pass";
+  }
   const BodyFitter fitter(body, camera, cam_from_world, options);
   BodyFitResult result = fitter.Fit(frames, first_starts, initial_betas);
   int num_valid = 0;

@@ -134,7 +134,11 @@ ClothingDetection DetectLooseClothing(
 // fitted to its valid frames, written there (WriteBodyModel) and every frame
 // refitted with it at betas 0 (BodyFitter::Refine): the poses of the result
 // then belong to that body (betas 0). `*fitted_body` (may be null) receives
-// the body the poses belong to.
+// the body the poses belong to. With BodyFitOptions::personal_first_frames,
+// the sequence is fitted in two passes: the first frames give a first
+// personal body, on which the whole sequence is then fitted as above (its
+// personal body built on the first); `initial_betas` empty means an automatic
+// start, searched again on the first body.
 BodyFitResult FitSequence(const BodyModel& body,
                           const BodyFitOptions& options,
                           const std::vector<FrameObservation>& frames,
