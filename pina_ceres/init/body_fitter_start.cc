@@ -17,7 +17,6 @@
 #include "pina_ceres/util/parallel.h"
 
 namespace pina {
-namespace {}  // namespace
 
 double BodyFitter::FacingBias(const FramePose& pose) const {
   const Eigen::Isometry3d world_from_cam = cam_from_world_.inverse();

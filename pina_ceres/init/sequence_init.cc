@@ -395,7 +395,9 @@ BodyFitResult FitSequence(const BodyModel& body,
                                                 &first_body);
     int first_valid = 0;
     for (bool valid : first_fit.valid) first_valid += valid;
-    if (first_valid > 0 && std::filesystem::exists(personal_body_path)) {
+    // With a valid frame pass one always made (and wrote) a personal body;
+    // a file left by an earlier run proves nothing.
+    if (first_valid > 0) {
       LOG(INFO) << "pass one: a personal body from the first " << first_end
                 << " frames (" << first_valid << " valid, "
                 << first_fit.total_seconds
