@@ -129,6 +129,10 @@ TEST(InitTool, WritesPosesAndMeshesCloseToTheTruth) {
   EXPECT_NE(ReadFileToString(JoinPath(out2, "pina_init.log"))
                 .find("pass one: a personal body from the first 1 frames"),
             std::string::npos);
+  // The user's start (--init_poses) stands in pass two too.
+  EXPECT_NE(ReadFileToString(JoinPath(out2, "pina_init.log"))
+                .find("fits every frame on it from the given start"),
+            std::string::npos);
   const NpzArchive arrays2 = ReadNpz(JoinPath(out2, "init_poses.npz"));
   EXPECT_EQ(arrays2.at("valid").values, std::vector<double>({1.0, 1.0}));
   const BodyModel personal2 = ReadBodyModel(JoinPath(out2, "body.npz"));

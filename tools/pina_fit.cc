@@ -597,6 +597,7 @@ int Run() {
                                             cam_from_world,
                                             detection.first_starts,
                                             Eigen::VectorXd(),
+                                            false,
                                             personal_path,
                                             &fitted_body);
       initial_poses = fit.poses;

@@ -105,6 +105,12 @@ DEFINE_int32(personal_first_frames,
              "With --personal_body: fit a first personal body to this many "
              "first frames, then every frame on it (two passes; 0: one pass "
              "on the model's body).");
+DEFINE_string(pass_two_start,
+              "both",
+              "Two passes from the automatic start: where pass two starts, "
+              "'pass_one' (pass one's first frame), 'search' (the automatic "
+              "start searched again on the first body) or 'both' (both "
+              "tracked, the better-fitting sequence kept).");
 DEFINE_bool(use_init_poses,
             true,
             "With --init_poses: start frame 0 from its first pose and shape "
@@ -223,6 +229,17 @@ int Run() {
                    "--personal_first_frames must not be negative, got ",
                    FLAGS_personal_first_frames);
   fit_options.personal_first_frames = FLAGS_personal_first_frames;
+  if (FLAGS_pass_two_start == "pass_one") {
+    fit_options.pass_two_start = PassTwoStart::kPassOne;
+  } else if (FLAGS_pass_two_start == "search") {
+    fit_options.pass_two_start = PassTwoStart::kSearch;
+  } else {
+    PINA_INPUT_CHECK(FLAGS_pass_two_start == "both",
+                     "--pass_two_start must be pass_one, search or both, got '",
+                     FLAGS_pass_two_start,
+                     "'");
+    fit_options.pass_two_start = PassTwoStart::kBoth;
+  }
   fit_options.max_fit_rms = FLAGS_max_fit_rms;
   fit_options.fit_shape = FLAGS_fit_shape;
   fit_options.num_yaw_candidates = FLAGS_num_yaw_candidates;
@@ -272,6 +289,7 @@ int Run() {
                                            input.cam_from_world,
                                            first_starts,
                                            initial_betas,
+                                           user_start,
                                            personal_path,
                                            &fitted_body);
   const bool personal = FLAGS_personal_body && fitted_body.num_vertices() > 0 &&

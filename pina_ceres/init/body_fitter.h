@@ -68,6 +68,14 @@
 
 namespace pina {
 
+// Where pass two of a two-pass sequence fit (FitSequence,
+// BodyFitOptions::personal_first_frames) starts from an automatic start.
+enum class PassTwoStart {
+  kPassOne,  // Pass one's pose of the first frame, fitted on the first body.
+  kSearch,   // The automatic start, searched again on the first body.
+  kBoth,     // Both tracked; the sequence whose frames fit better finished.
+};
+
 struct BodyFitOptions {
   // Observation sampling.
   int max_points = 1000;           // Observed points per frame.
@@ -156,6 +164,16 @@ struct BodyFitOptions {
   // then loses raised arms or turns the body; BENCHMARKS.md, stop 18. 0: off;
   // off when the sequence has no more usable frames than this.
   int personal_first_frames = 6;
+  // Where pass two starts when the first frame's start is automatic.
+  // kBoth: over three noise draws of the issue-10 scenarios at 640x576 and
+  // 320x288 (24 sequences), each single start lost sequences that the other
+  // kept, and the better-fitting one was the better one every time
+  // (BENCHMARKS.md, stop 19).
+  PassTwoStart pass_two_start = PassTwoStart::kBoth;
+  // Pass two fits its own personal body (on the first, from frames spread
+  // over the whole sequence) and refits every frame with it. Off saves about
+  // a fifth of the time and loses accuracy (dress 25 -> 53 mm, stop 19).
+  bool pass_two_personal_shape = true;
   int search_outer_iterations = 2;
   int search_inner_iterations = 6;
   int outer_iterations = 3;
@@ -308,9 +326,14 @@ class BodyFitter {
   // Refits every frame from `starts` (e.g. the poses of a fit with another
   // body, such as the original model before the personal body): parallel
   // per-frame fits against the neighbours, then the joint pass, as at the
-  // end of Fit. `starts.betas` is the starting shape.
+  // end of Fit. `starts.betas` is the starting shape. The per-frame fits run
+  // `outer_iterations` outer iterations; -1: max(1, options' outer_iterations).
+  // Refine(frames, Fit(...).poses, refine_outer_iterations) with
+  // refine_in_parallel and joint_pass off for the Fit finishes that fit as Fit
+  // does with them on.
   BodyFitResult Refine(const std::vector<FrameObservation>& frames,
-                       const PoseSequence& starts) const;
+                       const PoseSequence& starts,
+                       int outer_iterations = -1) const;
 
   // Building blocks (also used by the tests).
   // Automatic start: the best of the yaw candidates after a short fit.

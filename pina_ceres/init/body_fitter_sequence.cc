@@ -378,7 +378,8 @@ BodyFitResult BodyFitter::Fit(const std::vector<FrameObservation>& frames,
 }
 
 BodyFitResult BodyFitter::Refine(const std::vector<FrameObservation>& frames,
-                                 const PoseSequence& starts) const {
+                                 const PoseSequence& starts,
+                                 int outer_iterations) const {
   CHECK_EQ(static_cast<int>(frames.size()), starts.num_frames());
   const auto start = std::chrono::steady_clock::now();
   const int num_frames = static_cast<int>(frames.size());
@@ -407,7 +408,8 @@ BodyFitResult BodyFitter::Refine(const std::vector<FrameObservation>& frames,
   if (usable.empty()) return result;
   FinishFit(frames,
             usable,
-            std::max(1, options_.outer_iterations),
+            outer_iterations >= 0 ? outer_iterations
+                                  : std::max(1, options_.outer_iterations),
             start,
             &poses,
             &assessed,

@@ -689,6 +689,8 @@ TEST(BodyFitter, RepairFramesRefitsAFrameTheJointPassBrokeFromItsPoseBefore) {
   EXPECT_FALSE(untouched_assessed[3].valid);
 
   const double broken_score = assessed[3].score;
+  const std::vector<FramePose> broken = after;
+  const std::vector<FrameAssessment> broken_assessed = assessed;
   EXPECT_EQ(fitter.RepairFrames(frames,
                                 usable,
                                 before,
@@ -715,6 +717,42 @@ TEST(BodyFitter, RepairFramesRefitsAFrameTheJointPassBrokeFromItsPoseBefore) {
   for (int f : {0, 2}) {
     EXPECT_EQ(after[f].pose, before[f].pose) << "frame " << f;
   }
+
+  // Validity first: a valid repair replaces the broken frame even when the
+  // broken frame scores better (its assessment here claims 0 mm), and an
+  // invalid one does not (the start half a turn away and 1.5 m to the side,
+  // from which the short refit cannot come back).
+  std::vector<FrameAssessment> low_score = broken_assessed;
+  low_score[3].score = 0;
+  std::vector<FramePose> poses = broken;
+  EXPECT_EQ(fitter.RepairFrames(frames,
+                                usable,
+                                before,
+                                {true, false, true, true},
+                                betas,
+                                1,
+                                &poses,
+                                &low_score),
+            1);
+  EXPECT_TRUE(low_score[3].valid);
+  EXPECT_GT(low_score[3].score, 0);
+  std::vector<FramePose> hopeless = before;
+  hopeless[3] = broken[3];
+  hopeless[3].translation += Eigen::Vector3d(1.5, 0, 0);
+  low_score = broken_assessed;
+  low_score[3].score = 0;
+  poses = broken;
+  EXPECT_EQ(fitter.RepairFrames(frames,
+                                usable,
+                                hopeless,
+                                {true, false, true, true},
+                                betas,
+                                1,
+                                &poses,
+                                &low_score),
+            0);
+  EXPECT_FALSE(low_score[3].valid);
+  EXPECT_EQ(poses[3].pose, broken[3].pose);
 }
 
 // A body that has sunk into a wide dress (legs folded under it, so that every

@@ -359,71 +359,19 @@ ClothingDetection DetectLooseClothing(
   return detection;
 }
 
-BodyFitResult FitSequence(const BodyModel& body,
+namespace {
+
+// The personal body fitted to `result`'s valid frames, written to
+// `personal_body_path`, and every frame refitted with it; `result` itself
+// when no frame is valid.
+BodyFitResult Personalize(const BodyModel& body,
                           const BodyFitOptions& options,
                           const std::vector<FrameObservation>& frames,
                           const CameraIntrinsics& camera,
                           const Eigen::Isometry3d& cam_from_world,
-                          const std::vector<FramePose>& first_starts,
-                          const Eigen::VectorXd& initial_betas,
+                          const BodyFitResult& result,
                           const std::string& personal_body_path,
                           BodyModel* fitted_body) {
-  int num_usable = 0, first_end = 0;
-  for (const FrameObservation& frame : frames) {
-    if (!frame.usable()) continue;
-    if (++num_usable == options.personal_first_frames) {
-      first_end = static_cast<int>(&frame - frames.data()) + 1;
-    }
-  }
-  if (!personal_body_path.empty() && options.personal_first_frames > 0 &&
-      num_usable > options.personal_first_frames) {
-    // Pass one: the first frames and their personal body (written to the
-    // same path, which pass two overwrites).
-    BodyFitOptions single_pass = options;
-    single_pass.personal_first_frames = 0;
-    const std::vector<FrameObservation> first(frames.begin(),
-                                              frames.begin() + first_end);
-    BodyModel first_body;
-    const BodyFitResult first_fit = FitSequence(body,
-                                                single_pass,
-                                                first,
-                                                camera,
-                                                cam_from_world,
-                                                first_starts,
-                                                initial_betas,
-                                                personal_body_path,
-                                                &first_body);
-    int first_valid = 0;
-    for (bool valid : first_fit.valid) first_valid += valid;
-    // With a valid frame pass one always made (and wrote) a personal body;
-    // a file left by an earlier run proves nothing.
-    if (first_valid > 0) {
-      LOG(INFO) << "pass one: a personal body from the first " << first_end
-                << " frames (" << first_valid << " valid, "
-                << first_fit.total_seconds
-                << " s); pass two fits every frame on it";
-      // The automatic start searches again with the new body; a user's start
-      // (given with its shape) stands.
-      const std::vector<FramePose> second_starts =
-          initial_betas.size() > 0 ? first_starts : std::vector<FramePose>();
-      BodyFitResult result = FitSequence(first_body,
-                                         single_pass,
-                                         frames,
-                                         camera,
-                                         cam_from_world,
-                                         second_starts,
-                                         Eigen::VectorXd(),
-                                         personal_body_path,
-                                         fitted_body);
-      result.total_seconds += first_fit.total_seconds;
-      return result;
-    }
-    LOG(WARNING) << "pass one (the first " << first_end
-                 << " frames) gave no personal body; fitting the sequence "
-                    "in one pass";
-  }
-  const BodyFitter fitter(body, camera, cam_from_world, options);
-  BodyFitResult result = fitter.Fit(frames, first_starts, initial_betas);
   int num_valid = 0;
   for (bool valid : result.valid) num_valid += valid;
   if (personal_body_path.empty() || num_valid == 0) {
@@ -471,6 +419,182 @@ BodyFitResult FitSequence(const BodyModel& body,
             << " with the model's body)";
   if (fitted_body != nullptr) *fitted_body = personal;
   return refined;
+}
+
+// One pass over `frames`: the body fit and, with `personal_body_path`, the
+// personal body (the header's FitSequence without the two passes).
+BodyFitResult FitOnePass(const BodyModel& body,
+                         const BodyFitOptions& options,
+                         const std::vector<FrameObservation>& frames,
+                         const CameraIntrinsics& camera,
+                         const Eigen::Isometry3d& cam_from_world,
+                         const std::vector<FramePose>& first_starts,
+                         const Eigen::VectorXd& initial_betas,
+                         const std::string& personal_body_path,
+                         BodyModel* fitted_body) {
+  const BodyFitter fitter(body, camera, cam_from_world, options);
+  return Personalize(body,
+                     options,
+                     frames,
+                     camera,
+                     cam_from_world,
+                     fitter.Fit(frames, first_starts, initial_betas),
+                     personal_body_path,
+                     fitted_body);
+}
+
+// Orders two fits of the same frames: more valid frames first, then the
+// lower mean fit error over the valid frames.
+bool FitsBetter(const BodyFitResult& a, const BodyFitResult& b) {
+  const auto summary = [](const BodyFitResult& result) {
+    int num_valid = 0;
+    double rms_sum = 0;
+    for (size_t f = 0; f < result.valid.size(); ++f) {
+      if (!result.valid[f]) continue;
+      ++num_valid;
+      rms_sum += result.fit_rms[f];
+    }
+    return std::make_pair(-num_valid,
+                          num_valid > 0 ? rms_sum / num_valid : 0.0);
+  };
+  return summary(a) < summary(b);
+}
+
+}  // namespace
+
+BodyFitResult FitSequence(const BodyModel& body,
+                          const BodyFitOptions& options,
+                          const std::vector<FrameObservation>& frames,
+                          const CameraIntrinsics& camera,
+                          const Eigen::Isometry3d& cam_from_world,
+                          const std::vector<FramePose>& first_starts,
+                          const Eigen::VectorXd& initial_betas,
+                          bool user_start,
+                          const std::string& personal_body_path,
+                          BodyModel* fitted_body) {
+  int num_usable = 0, first_end = 0, first_usable = -1;
+  for (const FrameObservation& frame : frames) {
+    if (!frame.usable()) continue;
+    const int f = static_cast<int>(&frame - frames.data());
+    if (first_usable < 0) first_usable = f;
+    if (++num_usable == options.personal_first_frames) first_end = f + 1;
+  }
+  // The whole sequence on the model's body.
+  const auto one_pass = [&] {
+    return FitOnePass(body,
+                      options,
+                      frames,
+                      camera,
+                      cam_from_world,
+                      first_starts,
+                      initial_betas,
+                      personal_body_path,
+                      fitted_body);
+  };
+  if (personal_body_path.empty() || options.personal_first_frames <= 0 ||
+      num_usable <= options.personal_first_frames) {
+    return one_pass();
+  }
+  // Pass one: the first frames and their personal body (written to
+  // personal_body_path, which pass two overwrites when it fits its own).
+  BodyFitOptions single_pass = options;
+  single_pass.personal_first_frames = 0;
+  const std::vector<FrameObservation> first(frames.begin(),
+                                            frames.begin() + first_end);
+  BodyModel first_body;
+  const BodyFitResult first_fit = FitOnePass(body,
+                                             single_pass,
+                                             first,
+                                             camera,
+                                             cam_from_world,
+                                             first_starts,
+                                             initial_betas,
+                                             personal_body_path,
+                                             &first_body);
+  int first_valid = 0;
+  for (bool valid : first_fit.valid) first_valid += valid;
+  // With a valid frame pass one always made (and wrote) a personal body.
+  if (first_valid == 0) {
+    LOG(WARNING) << "pass one (the first " << first_end
+                 << " frames) gave no personal body; fitting the sequence "
+                    "in one pass";
+    return one_pass();
+  }
+  // Pass two's start: a user's start (given with its shape) stands; else
+  // pass one's first frame (already fitted on the first body), the automatic
+  // start searched again, or both (BodyFitOptions::pass_two_start). Pass one's
+  // frame is only used when valid.
+  std::vector<FramePose> pass_one_start;
+  if (first_fit.valid[first_usable]) {
+    FramePose& pose = pass_one_start.emplace_back();
+    pose.pose = first_fit.poses.poses[first_usable];
+    pose.translation = first_fit.poses.translations[first_usable];
+  }
+  PassTwoStart start_choice = options.pass_two_start;
+  if (pass_one_start.empty()) start_choice = PassTwoStart::kSearch;
+  std::vector<FramePose> second_starts;
+  std::string start_source = "the automatic start searched again";
+  if (user_start) {
+    second_starts = first_starts;
+    start_source = "the given start";
+  } else if (start_choice == PassTwoStart::kPassOne) {
+    second_starts = pass_one_start;
+    start_source = "pass one's first frame";
+  } else if (start_choice == PassTwoStart::kBoth) {
+    second_starts = pass_one_start;
+    start_source =
+        "pass one's first frame and from the automatic start searched again";
+  }
+  LOG(INFO) << "pass one: a personal body from the first " << first_end
+            << " frames (" << first_valid << " valid, "
+            << first_fit.total_seconds << " s); pass two fits every frame on "
+            << "it from " << start_source;
+  BodyFitOptions second_pass = single_pass;
+  if (!options.pass_two_personal_shape) {
+    // The first body is the body of the poses (betas 0).
+    second_pass.fit_shape = false;
+  }
+  const BodyFitter fitter(first_body, camera, cam_from_world, second_pass);
+  BodyFitResult tracked;
+  if (user_start || start_choice != PassTwoStart::kBoth) {
+    tracked = fitter.Fit(frames, second_starts, Eigen::VectorXd());
+  } else {
+    // Both tracked (without the refinement and the joint pass, which only
+    // the kept one gets): pass one's start and the search.
+    BodyFitOptions track_only = second_pass;
+    track_only.refine_in_parallel = false;
+    track_only.joint_pass = false;
+    const BodyFitter tracker(first_body, camera, cam_from_world, track_only);
+    const BodyFitResult from_pass_one =
+        tracker.Fit(frames, pass_one_start, Eigen::VectorXd());
+    const BodyFitResult searched =
+        tracker.Fit(frames, std::vector<FramePose>(), Eigen::VectorXd());
+    const bool search_better = FitsBetter(searched, from_pass_one);
+    LOG(INFO) << "pass two: the sequence tracked from the search fits "
+              << (search_better ? "better" : "no better")
+              << " than from pass one's first frame; kept the "
+              << (search_better ? "search's" : "first");
+    const BodyFitResult& kept = search_better ? searched : from_pass_one;
+    tracked =
+        fitter.Refine(frames, kept.poses, second_pass.refine_outer_iterations);
+    tracked.num_recovered = kept.num_recovered;
+    tracked.turn_decisions = kept.turn_decisions;
+    tracked.first_starts = kept.first_starts;
+    tracked.first_frame_seconds = from_pass_one.first_frame_seconds;
+    tracked.total_seconds +=
+        from_pass_one.total_seconds + searched.total_seconds;
+  }
+  BodyFitResult result = Personalize(
+      first_body,
+      second_pass,
+      frames,
+      camera,
+      cam_from_world,
+      tracked,
+      options.pass_two_personal_shape ? personal_body_path : std::string(),
+      fitted_body);
+  result.total_seconds += first_fit.total_seconds;
+  return result;
 }
 
 std::string PersonalBodyOfPoses(const std::string& poses_path) {

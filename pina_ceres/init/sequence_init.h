@@ -137,8 +137,12 @@ ClothingDetection DetectLooseClothing(
 // the body the poses belong to. With BodyFitOptions::personal_first_frames,
 // the sequence is fitted in two passes: the first frames give a first
 // personal body, on which the whole sequence is then fitted as above (its
-// personal body built on the first); `initial_betas` empty means an automatic
-// start, searched again on the first body.
+// personal body built on the first, unless pass_two_personal_shape is off).
+// `user_start`: `first_starts` (with `initial_betas`) are the user's, and pass
+// two starts from them too; otherwise they are an automatic start (or empty)
+// and pass two starts as BodyFitOptions::pass_two_start says. With kBoth the
+// two tracked sequences are compared by their valid frames (more is better)
+// and then by the mean fit error over them.
 BodyFitResult FitSequence(const BodyModel& body,
                           const BodyFitOptions& options,
                           const std::vector<FrameObservation>& frames,
@@ -146,6 +150,7 @@ BodyFitResult FitSequence(const BodyModel& body,
                           const Eigen::Isometry3d& cam_from_world,
                           const std::vector<FramePose>& first_starts,
                           const Eigen::VectorXd& initial_betas,
+                          bool user_start,
                           const std::string& personal_body_path,
                           BodyModel* fitted_body);
 

@@ -3,6 +3,7 @@
 #include <glog/logging.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <mutex>
@@ -34,11 +35,14 @@ std::string FrameName(int i) {
   return name;
 }
 
-// Collects the text of every WARNING logged while it exists.
-class WarningCollector : public google::LogSink {
+// Collects the text of every message of `severity` logged while it exists.
+class LogCollector : public google::LogSink {
  public:
-  WarningCollector() { google::AddLogSink(this); }
-  ~WarningCollector() override { google::RemoveLogSink(this); }
+  explicit LogCollector(google::LogSeverity severity = google::GLOG_WARNING)
+      : severity_(severity) {
+    google::AddLogSink(this);
+  }
+  ~LogCollector() override { google::RemoveLogSink(this); }
   void send(google::LogSeverity severity,
             const char*,
             const char*,
@@ -46,7 +50,7 @@ class WarningCollector : public google::LogSink {
             const google::LogMessageTime&,
             const char* message,
             size_t message_len) override {
-    if (severity != google::GLOG_WARNING) return;
+    if (severity != severity_) return;
     std::lock_guard<std::mutex> lock(mutex_);
     text_ += std::string(message, message_len) + "\n";
   }
@@ -56,6 +60,7 @@ class WarningCollector : public google::LogSink {
   }
 
  private:
+  const google::LogSeverity severity_;
   std::mutex mutex_;
   std::string text_;
 };
@@ -129,7 +134,7 @@ TEST(LoadFrameObservations, AnEmptyFrameIsUnusableAndTheOthersLoad) {
   WriteKeypoints(keypoints_dir, 2, "{\"people\":[" + Person(12, 0.4) + "]}");
 
   FrameLoadSummary summary;
-  WarningCollector warnings;
+  LogCollector warnings;
   const std::vector<FrameObservation> frames = LoadFrameObservations(
       sequence, Eigen::Isometry3d::Identity(), 50, keypoints_dir, &summary);
   ASSERT_EQ(frames.size(), 4u);
@@ -209,7 +214,7 @@ TEST(LoadFrameObservations, NoUsableFrameIsAnInputErrorNamingTheFolder) {
   EmptyFrame(dir, 0);
   EmptyFrame(dir, 1);
   const Sequence sequence = OpenSequence(options);
-  WarningCollector warnings;
+  LogCollector warnings;
   const std::string message = InputErrorMessage([&] {
     LoadFrameObservations(sequence, Eigen::Isometry3d::Identity(), 50, "");
   });
@@ -288,6 +293,79 @@ TEST(DetectLooseClothing, TellsASkirtAndItsStartsSaveTheSearch) {
   }
 }
 
+// Two passes from the automatic start (a first personal body from frame 0,
+// then the three frames on it): with PassTwoStart::kBoth, pass two tracks the
+// frames from pass one's first frame and from the search again, and finishes
+// the one whose frames fit better exactly as the single-start pass two from
+// that start would (pass two keeps the first body here,
+// pass_two_personal_shape off, so that the results compare directly).
+TEST(FitSequence, PassTwoFromBothStartsKeepsTheBetterFit) {
+  const BodyModel body = MakeDefaultBody();
+  BodyFitOptions options;
+  options.max_points = 400;
+  options.max_visible_vertices = 200;
+  options.num_yaw_candidates = 4;
+  options.use_pose_library = false;
+  options.clothing_aware = false;
+  options.verbose = false;
+  options.personal_first_frames = 1;
+  options.pass_two_personal_shape = false;
+  const SyntheticSequenceOptions sequence =
+      init_testing::SmallSequence("naked", "kinect", 2, 30);
+  const std::string dir = MakeTestDir();
+  WriteSyntheticSequence(body, sequence, dir);
+  const std::vector<FrameObservation> frames =
+      init_testing::LoadSyntheticFrames(dir, sequence, options.max_points);
+  const Eigen::Isometry3d cam_from_world = SyntheticCamFromWorld(sequence);
+  const auto fit = [&](PassTwoStart start, const std::string& name) {
+    BodyFitOptions pass_options = options;
+    pass_options.pass_two_start = start;
+    BodyModel fitted_body;
+    BodyFitResult result = FitSequence(body,
+                                       pass_options,
+                                       frames,
+                                       sequence.camera,
+                                       cam_from_world,
+                                       {},
+                                       Eigen::VectorXd(),
+                                       false,
+                                       JoinPath(dir, name + ".npz"),
+                                       &fitted_body);
+    EXPECT_GT(fitted_body.num_vertices(), 0) << name;
+    return result;
+  };
+  const BodyFitResult reused = fit(PassTwoStart::kPassOne, "reused");
+  const BodyFitResult searched = fit(PassTwoStart::kSearch, "searched");
+  LogCollector info(google::GLOG_INFO);
+  const BodyFitResult both = fit(PassTwoStart::kBoth, "both");
+  // The two single-start fits differ, so the choice shows.
+  double difference = 0;
+  for (int f = 0; f < 3; ++f) {
+    EXPECT_TRUE(reused.valid[f] && searched.valid[f]) << f;
+    difference = std::max(difference,
+                          (reused.poses.poses[f] - searched.poses.poses[f])
+                              .cwiseAbs()
+                              .maxCoeff());
+  }
+  ASSERT_GT(difference, 1e-3);
+  // The kept sequence is finished exactly as a single-start pass two.
+  const bool kept_search =
+      info.text().find("kept the search's") != std::string::npos;
+  EXPECT_NE(info.text().find(kept_search ? "fits better" : "fits no better"),
+            std::string::npos)
+      << info.text();
+  const BodyFitResult& kept = kept_search ? searched : reused;
+  for (int f = 0; f < 3; ++f) {
+    EXPECT_TRUE(both.valid[f]) << f;
+    EXPECT_LT((both.poses.poses[f] - kept.poses.poses[f]).cwiseAbs().maxCoeff(),
+              1e-9)
+        << f;
+    EXPECT_LT((both.poses.translations[f] - kept.poses.translations[f]).norm(),
+              1e-9)
+        << f;
+  }
+}
+
 TEST(SelectFramesToFit, LeavesOutFramesWithoutPointsOrAValidPose) {
   const std::string dir = MakeTestDir();
   const SequenceOptions options = WriteSequence(dir, 4);
@@ -297,7 +375,7 @@ TEST(SelectFramesToFit, LeavesOutFramesWithoutPointsOrAValidPose) {
       PrepareFrames(sequence, {}, EmptyFramePolicy::kKeep);
   ASSERT_EQ(prepared.size(), 4u);
   EXPECT_FALSE(prepared[1].usable());
-  WarningCollector warnings;
+  LogCollector warnings;
   const FitFrameSelection selection =
       SelectFramesToFit(sequence, {true, true, true, false}, prepared);
   EXPECT_EQ(selection.frames, (std::vector<int>{0, 2}));
