@@ -170,6 +170,12 @@ struct BodyFitOptions {
   // kept, and the better-fitting one was the better one every time
   // (BENCHMARKS.md, stop 19).
   PassTwoStart pass_two_start = PassTwoStart::kBoth;
+  // kBoth: the search's track is compared over pass one's frames first, and
+  // tracked through the sequence only when it leaves the other track there
+  // (a joint's rotation by more than this many degrees, or the translation
+  // by more than this many metres, in a frame both fitted validly).
+  double pass_two_agreement_degrees = 15.0;
+  double pass_two_agreement_metres = 0.03;
   // Pass two fits its own personal body (on the first, from frames spread
   // over the whole sequence) and refits every frame with it. Off saves about
   // a fifth of the time and loses accuracy (dress 25 -> 53 mm, stop 19).

@@ -10,6 +10,7 @@
 #include "pina_ceres/io/npz.h"
 #include "pina_ceres/util/error.h"
 #include "pina_ceres/util/file.h"
+#include "pina_ceres/util/math.h"
 #include "pina_ceres/util/parallel.h"
 
 namespace pina {
@@ -443,6 +444,36 @@ BodyFitResult FitOnePass(const BodyModel& body,
                      fitted_body);
 }
 
+// Whether two tracks of the same frames stay together over frames [0, end):
+// in every frame both fitted validly, every joint's rotation within
+// `max_degrees` of the other's and the translation within `max_metres`.
+// Tracks that start together stay in one basin: each frame starts from the
+// previous ones.
+bool SameTrack(const BodyFitResult& a,
+               const BodyFitResult& b,
+               int end,
+               double max_degrees,
+               double max_metres) {
+  for (int f = 0; f < end; ++f) {
+    if (!a.valid[f] || !b.valid[f]) continue;
+    if ((a.poses.translations[f] - b.poses.translations[f]).norm() >
+        max_metres) {
+      return false;
+    }
+    for (int j = 0; j < kNumJoints; ++j) {
+      const Eigen::Matrix3d ra =
+          AxisAngleToRotation(a.poses.poses[f].data() + 3 * j);
+      const Eigen::Matrix3d rb =
+          AxisAngleToRotation(b.poses.poses[f].data() + 3 * j);
+      if (Eigen::AngleAxisd(ra.transpose() * rb).angle() >
+          max_degrees * kDegree) {
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
 // Orders two fits of the same frames: more valid frames first, then the
 // lower mean fit error over the valid frames.
 bool FitsBetter(const BodyFitResult& a, const BodyFitResult& b) {
@@ -567,13 +598,32 @@ BodyFitResult FitSequence(const BodyModel& body,
     const BodyFitter tracker(first_body, camera, cam_from_world, track_only);
     const BodyFitResult from_pass_one =
         tracker.Fit(frames, pass_one_start, Eigen::VectorXd());
-    const BodyFitResult searched =
-        tracker.Fit(frames, std::vector<FramePose>(), Eigen::VectorXd());
-    const bool search_better = FitsBetter(searched, from_pass_one);
-    LOG(INFO) << "pass two: the sequence tracked from the search fits "
-              << (search_better ? "better" : "no better")
-              << " than from pass one's first frame; kept the "
-              << (search_better ? "search's" : "first");
+    // The search's track over pass one's frames first: when it agrees with
+    // the track from pass one's start there, the two are one track and the
+    // rest is not tracked twice.
+    const BodyFitResult searched_first =
+        tracker.Fit(first, std::vector<FramePose>(), Eigen::VectorXd());
+    BodyFitResult searched = searched_first;
+    bool search_better = false;
+    if (SameTrack(searched_first,
+                  from_pass_one,
+                  first_end,
+                  options.pass_two_agreement_degrees,
+                  options.pass_two_agreement_metres)) {
+      LOG(INFO) << "pass two: the search's track agrees with the one from "
+                   "pass one's first frame over the first "
+                << first_end << " frames; kept the first";
+    } else {
+      // The same track as from the search, without searching again.
+      searched =
+          tracker.Fit(frames, searched_first.first_starts, Eigen::VectorXd());
+      searched.total_seconds += searched_first.total_seconds;
+      search_better = FitsBetter(searched, from_pass_one);
+      LOG(INFO) << "pass two: the sequence tracked from the search fits "
+                << (search_better ? "better" : "no better")
+                << " than from pass one's first frame; kept the "
+                << (search_better ? "search's" : "first");
+    }
     const BodyFitResult& kept = search_better ? searched : from_pass_one;
     tracked =
         fitter.Refine(frames, kept.poses, second_pass.refine_outer_iterations);

@@ -295,11 +295,12 @@ TEST(DetectLooseClothing, TellsASkirtAndItsStartsSaveTheSearch) {
 
 // Two passes from the automatic start (a first personal body from frame 0,
 // then the three frames on it): with PassTwoStart::kBoth, pass two tracks the
-// frames from pass one's first frame and from the search again, and finishes
-// the one whose frames fit better exactly as the single-start pass two from
-// that start would (pass two keeps the first body here,
-// pass_two_personal_shape off, so that the results compare directly).
-TEST(FitSequence, PassTwoFromBothStartsKeepsTheBetterFit) {
+// frames from pass one's first frame and from the search again (the search
+// beyond pass one's frames only where it disagrees), and finishes the one it
+// keeps exactly as the single-start pass two from that start would. Pass two
+// keeps the first body here (pass_two_personal_shape off), so that the
+// results compare directly.
+TEST(FitSequence, PassTwoFromBothStartsIsTheSingleStartFitItKeeps) {
   const BodyModel body = MakeDefaultBody();
   BodyFitOptions options;
   options.max_points = 400;
@@ -317,9 +318,12 @@ TEST(FitSequence, PassTwoFromBothStartsKeepsTheBetterFit) {
   const std::vector<FrameObservation> frames =
       init_testing::LoadSyntheticFrames(dir, sequence, options.max_points);
   const Eigen::Isometry3d cam_from_world = SyntheticCamFromWorld(sequence);
-  const auto fit = [&](PassTwoStart start, const std::string& name) {
+  const auto fit = [&](PassTwoStart start,
+                       const std::string& name,
+                       double agreement_degrees = 15) {
     BodyFitOptions pass_options = options;
     pass_options.pass_two_start = start;
+    pass_options.pass_two_agreement_degrees = agreement_degrees;
     BodyModel fitted_body;
     BodyFitResult result = FitSequence(body,
                                        pass_options,
@@ -336,8 +340,6 @@ TEST(FitSequence, PassTwoFromBothStartsKeepsTheBetterFit) {
   };
   const BodyFitResult reused = fit(PassTwoStart::kPassOne, "reused");
   const BodyFitResult searched = fit(PassTwoStart::kSearch, "searched");
-  LogCollector info(google::GLOG_INFO);
-  const BodyFitResult both = fit(PassTwoStart::kBoth, "both");
   // The two single-start fits differ, so the choice shows.
   double difference = 0;
   for (int f = 0; f < 3; ++f) {
@@ -348,21 +350,34 @@ TEST(FitSequence, PassTwoFromBothStartsKeepsTheBetterFit) {
                               .maxCoeff());
   }
   ASSERT_GT(difference, 1e-3);
-  // The kept sequence is finished exactly as a single-start pass two.
-  const bool kept_search =
-      info.text().find("kept the search's") != std::string::npos;
-  EXPECT_NE(info.text().find(kept_search ? "fits better" : "fits no better"),
-            std::string::npos)
-      << info.text();
-  const BodyFitResult& kept = kept_search ? searched : reused;
-  for (int f = 0; f < 3; ++f) {
-    EXPECT_TRUE(both.valid[f]) << f;
-    EXPECT_LT((both.poses.poses[f] - kept.poses.poses[f]).cwiseAbs().maxCoeff(),
-              1e-9)
-        << f;
-    EXPECT_LT((both.poses.translations[f] - kept.poses.translations[f]).norm(),
-              1e-9)
-        << f;
+  // With the default agreement (15 degrees) the search's first frame agrees
+  // and only the first track goes on; with none, both are tracked through
+  // and compared. Either way the kept sequence is finished exactly as a
+  // single-start pass two from its start.
+  for (const double degrees : {15.0, 0.0}) {
+    LogCollector info(google::GLOG_INFO);
+    const BodyFitResult both = fit(PassTwoStart::kBoth, "both", degrees);
+    const std::string log = info.text();
+    const bool agreed = log.find("agrees") != std::string::npos;
+    const bool kept_search = log.find("kept the search's") != std::string::npos;
+    EXPECT_EQ(agreed, degrees > 0) << log;
+    if (!agreed) {
+      EXPECT_NE(log.find(kept_search ? "fits better" : "fits no better"),
+                std::string::npos)
+          << log;
+    }
+    const BodyFitResult& kept = kept_search ? searched : reused;
+    for (int f = 0; f < 3; ++f) {
+      EXPECT_TRUE(both.valid[f]) << degrees << " degrees, frame " << f;
+      EXPECT_LT(
+          (both.poses.poses[f] - kept.poses.poses[f]).cwiseAbs().maxCoeff(),
+          1e-9)
+          << degrees << " degrees, frame " << f;
+      EXPECT_LT(
+          (both.poses.translations[f] - kept.poses.translations[f]).norm(),
+          1e-9)
+          << degrees << " degrees, frame " << f;
+    }
   }
 }
 
