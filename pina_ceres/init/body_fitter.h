@@ -167,8 +167,8 @@ struct BodyFitOptions {
   // Where pass two starts when the first frame's start is automatic.
   // kBoth: over three noise draws of the issue-10 scenarios at 640x576 and
   // 320x288 (24 sequences), each single start lost sequences that the other
-  // kept, and the better-fitting one was the better one every time
-  // (BENCHMARKS.md, stop 19).
+  // kept, and where the two differed by more than 2 mm the better-fitting one
+  // was the better one (9 of 9; BENCHMARKS.md, stop 19).
   PassTwoStart pass_two_start = PassTwoStart::kBoth;
   // kBoth: the search's track is compared over pass one's frames first, and
   // tracked through the sequence only when it leaves the other track there
@@ -178,7 +178,7 @@ struct BodyFitOptions {
   double pass_two_agreement_metres = 0.03;
   // Pass two fits its own personal body (on the first, from frames spread
   // over the whole sequence) and refits every frame with it. Off saves about
-  // a fifth of the time and loses accuracy (dress 25 -> 53 mm, stop 19).
+  // a quarter of the time and loses accuracy (dress 26.5 -> 53.2 mm, stop 19).
   bool pass_two_personal_shape = true;
   int search_outer_iterations = 2;
   int search_inner_iterations = 6;
