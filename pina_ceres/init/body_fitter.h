@@ -162,7 +162,8 @@ struct BodyFitOptions {
   // whole sequence fitted on it (pass two). With ten shape coefficients the
   // model misses a person's proportions (arms 8 % too long), and the tracking
   // then loses raised arms or turns the body; BENCHMARKS.md, stop 18. 0: off;
-  // off when the sequence has no more usable frames than this.
+  // off when the sequence has no more usable frames than this. Sensitive: 3 or
+  // 12 lose the dress on two of three noise draws (stop 19).
   int personal_first_frames = 6;
   // Where pass two starts when the first frame's start is automatic.
   // kBoth: over three noise draws of the issue-10 scenarios at 640x576 and
