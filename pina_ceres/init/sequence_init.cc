@@ -572,7 +572,7 @@ BodyFitResult FitSequence(const BodyModel& body,
     second_starts = pass_one_start;
     start_source = "pass one's first frame";
   } else if (start_choice == PassTwoStart::kBoth) {
-    second_starts = pass_one_start;
+    // Both starts are tracked below; second_starts is not used.
     start_source =
         "pass one's first frame and from the automatic start searched again";
   }
